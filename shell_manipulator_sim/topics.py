@@ -215,7 +215,7 @@ def parse_topics(raw: Any, source: str = "<topics>") -> TopicCatalog:
         for key, choices in _QOS_KEYS.items():
             if key not in body:
                 fail(f"{where}.{key}", "missing key")
-            if body[key] not in choices:
+            if not isinstance(body[key], str) or body[key] not in choices:
                 fail(f"{where}.{key}", f"must be one of {', '.join(sorted(choices))}, got {body[key]!r}")
             values[key] = body[key]
         depth = body.get("depth")
@@ -244,14 +244,16 @@ def parse_topics(raw: Any, source: str = "<topics>") -> TopicCatalog:
         key, msg_type = entry["key"], entry["type"]
         if not isinstance(key, str) or not re.match(r"^[a-z][a-z0-9_]*$", key):
             fail(f"{label}.key", "must be a lower-case identifier")
-        if msg_type not in fielddefs:
+        if not isinstance(msg_type, str) or msg_type not in fielddefs:
             fail(f"{label}.type", f"unknown message type {msg_type!r} (not in the Jazzy common interfaces)")
         field_names = {name for name, _ in fielddefs[msg_type][1]}
         if entry["signals"] and "header" not in field_names:
             fail(f"{label}.type", f"{msg_type} has no header: every signal message must carry a stamp")
         if not isinstance(entry["namespaces"], list) or not entry["namespaces"]:
             fail(f"{label}.namespaces", "must be a non-empty list")
-        if entry["qos"] not in qos_profiles:
+        if not all(isinstance(n, str) for n in entry["namespaces"]):
+            fail(f"{label}.namespaces", "must be a list of namespace names")
+        if not isinstance(entry["qos"], str) or entry["qos"] not in qos_profiles:
             fail(f"{label}.qos", f"unknown QoS profile {entry['qos']!r}")
         if not isinstance(entry["frame_id"], str):
             fail(f"{label}.frame_id", "must be a string")

@@ -28,6 +28,7 @@ from ..errors import BagError, one_line
 from ..topics import SignalSpec, TopicCatalog, TopicSpec, load_topics
 
 STORAGE_PLUGINS = ("mcap", "sqlite3")
+MAX_STAMP_S = 2.0 ** 31          # builtin_interfaces/Time.sec is an int32
 
 
 @lru_cache(maxsize=1)
@@ -196,6 +197,7 @@ class SignalBagWriter:
         template_constants = dict(topic.constants)
         Header = ts.types["std_msgs/msg/Header"]
         Time = ts.types["builtin_interfaces/msg/Time"]
+        self._check_times(topic.name, stamps, log_times_ns)
         if log_times_ns is None:
             log_times_ns = np.round(stamps * 1e9).astype(np.int64)
         conn = self.connection(topic)
@@ -213,12 +215,26 @@ class SignalBagWriter:
         self.counts[topic.name] += len(stamps)
         return len(stamps)
 
+    def _check_times(self, name: str, stamps: np.ndarray, log_times_ns) -> None:
+        """A header stamp holds int32 seconds and a log time is >= 0: say so instead of a struct error."""
+        bad = ~np.isfinite(stamps) | (np.abs(np.nan_to_num(stamps)) >= MAX_STAMP_S)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise BagError(f"{self.path}: {name}: stamp {stamps[i]} s (sample {i}) is not a ROS time "
+                           f"(finite, |t| < 2^31 s)")
+        log = np.round(stamps * 1e9) if log_times_ns is None else np.asarray(log_times_ns, dtype=float)
+        if log.size and log.min() < 0:
+            i = int(np.argmin(log))
+            raise BagError(f"{self.path}: {name}: log time {log[i] * 1e-9:g} s (sample {i}) is negative")
+
     def write_clock(self, stamps: np.ndarray) -> int:
         topic = self.catalog.clock()
         ts = typestore()
         Clock, Time = ts.types[topic.msg_type], ts.types["builtin_interfaces/msg/Time"]
+        stamps = np.asarray(stamps, dtype=float)
+        self._check_times(topic.name, stamps, None)
         conn = self.connection(topic)
-        for t in np.asarray(stamps, dtype=float):
+        for t in stamps:
             sec, nanosec = stamp_fields(float(t))
             data = bytes(ts.serialize_cdr(Clock(clock=Time(sec=sec, nanosec=nanosec)), topic.msg_type))
             self._writer.write(conn, seconds_to_ns(float(t)), data)

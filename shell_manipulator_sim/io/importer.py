@@ -176,6 +176,8 @@ def parse_linear(text: str, constants: Mapping[str, float]) -> LinearForm:
     def factor():
         kind, text_ = take()
         if kind == "number":
+            if not math.isfinite(float(text_)):
+                raise _ExpressionError(f"number {text_} is out of range")
             return {}, float(text_)
         if kind == "name":
             if text_ in constants:
@@ -313,6 +315,14 @@ def convert_table(table: RawTable, import_map: ImportMap) -> tuple[np.ndarray, d
     t = table.columns[raw.time.column] * import_map.time_factor
     if t.size == 0:
         raise DataError(f"{table.source}: no samples")
+    from .bags import MAX_STAMP_S
+
+    huge = np.flatnonzero(np.abs(t) >= MAX_STAMP_S)
+    if huge.size:
+        row = int(huge[0])
+        raise DataError(f"{table.source}: {table.where(row)}: time {raw.time.column} = "
+                        f"{table.columns[raw.time.column][row]:g} {raw.time.unit} is beyond a ROS time stamp "
+                        f"(|t| < 2^31 s; map {import_map.path})")
     steps = np.diff(t)
     bad = np.flatnonzero(~(steps > 0.0))
     if bad.size:
@@ -333,7 +343,14 @@ def convert_table(table: RawTable, import_map: ImportMap) -> tuple[np.ndarray, d
                             f"(map {import_map.path}) not found; columns: {names}")
         for column in needed:
             _check_finite(table, column, f"signal {rule.signal}")
-        values = rule.form.evaluate(table.columns, t.size) * rule.factor + rule.offset
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = rule.form.evaluate(table.columns, t.size) * rule.factor + rule.offset
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:     # finite columns, but the expression overflows (a huge constant or coefficient)
+            row = int(bad[0])
+            raise DataError(f"{table.source}: {table.where(row)}: signals.{rule.signal} "
+                            f"({import_map.raw.signals[rule.signal].expression!r}, map {import_map.path}) is "
+                            f"{values[row]} ({bad.size} non-finite value{'s' if bad.size > 1 else ''})")
         signals[rule.signal] = values
     if not signals:
         raise DataError(f"{table.source}: none of the map's signals can be imported (map {import_map.path})")
@@ -354,9 +371,11 @@ def import_to_bag(source: Path, map_path: Path, out_bag: Path, storage: str = "m
     for signal, values in signals.items():
         topic, _ = catalog.signal(raw.namespace, signal)
         by_topic.setdefault(topic.key, {})[signal] = values
+    # log time = stamp, shifted when the log starts before 0 (a pre-trigger): log times cannot be negative
+    log_ns = np.round((t - min(float(t[0]), 0.0)) * 1e9).astype(np.int64)
     with SignalBagWriter(out_bag, catalog, storage=storage) as bag:
         for topic_key, values in by_topic.items():
-            bag.write_topic(raw.namespace, topic_key, t, values)
+            bag.write_topic(raw.namespace, topic_key, t, values, log_times_ns=log_ns)
         counts = dict(bag.counts)
     return ImportSummary(Path(source), import_map.path, Path(out_bag), counts, list(signals), skipped,
                          int(t.size), float(t[0]), float(t[-1]))

@@ -95,16 +95,25 @@ def source_name(source) -> str:
 
 
 def read_source(source, signals: Iterable[str] | None = None, required: bool = False) -> dict:
-    """Rig signals of a bag or an in-memory session (io.fastread.read_signals_fast semantics)."""
+    """Rig signals of a bag or an in-memory session (io.fastread.read_signals_fast semantics). A bag's NaN or
+    infinite samples and stamps going back are an error naming it: the session's every signal is fitted."""
     if isinstance(source, SessionSignals):
         wanted = list(signals) if signals is not None else list(source.signals)
         missing = [k for k in wanted if k not in source.signals]
         if missing and required:
             raise DataError(f"{source.name}: records no {', '.join(missing)}")
         return {k: source.signals[k] for k in wanted if k in source.signals}
-    from ..io.fastread import read_signals_fast
+    from ..io.fastread import check_input_series, read_signals_fast
 
-    return read_signals_fast(source, "rig", signals, required=required)
+    nan_samples: dict = {}
+    series = read_signals_fast(source, "rig", signals, required=required, nan_samples=nan_samples)
+    for key, values in series.items():
+        if key in nan_samples:
+            count, first = nan_samples[key]
+            raise DataError(f"{source}: {values.topic}: signal {key} has {count} NaN sample{'s' if count > 1 else ''} "
+                            f"(first at t = {first:.6f} s)")
+        check_input_series(source, key, values)
+    return series
 
 
 def signals_in_bag(path) -> set[str]:
