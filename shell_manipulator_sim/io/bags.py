@@ -86,7 +86,9 @@ def default_message(msg_type: str) -> Any:
     return cls(**values)
 
 
-def _set_path(msg: Any, path: Sequence[tuple[str, int | None]], value: float) -> None:
+def set_field(msg: Any, path: Sequence[tuple[str, int | None]], value: float) -> None:
+    """Set a numeric leaf given as a msg_configs SignalSpec path (sequence elements must exist); works on
+    rosbags and rclpy messages alike."""
     node = msg
     for name, index in path[:-1]:
         node = getattr(node, name)
@@ -96,7 +98,7 @@ def _set_path(msg: Any, path: Sequence[tuple[str, int | None]], value: float) ->
     if index is None:
         setattr(node, name, float(value))
     else:
-        getattr(node, name)[index] = value
+        getattr(node, name)[index] = float(value)
 
 
 class SignalBagWriter:
@@ -210,7 +212,7 @@ class SignalBagWriter:
             sec, nanosec = stamp_fields(float(t))
             msg.header = Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=topic.frame_id)
             for s in specs:
-                _set_path(msg, s.path, columns[s.key][i])
+                set_field(msg, s.path, columns[s.key][i])
             self._writer.write(conn, int(log_times_ns[i]), bytes(serialize(msg, topic.msg_type)))
         self.counts[topic.name] += len(stamps)
         return len(stamps)
@@ -326,6 +328,17 @@ def iter_messages(path: str | Path, topic_names: Iterable[str] | None = None) ->
         reader.close()
 
 
+def signals_by_topic(catalog: TopicCatalog, namespace: str, signals: Iterable[str] | None
+                     ) -> tuple[list[str], dict[str, list[SignalSpec]]]:
+    """The signal keys asked for (all of the namespace's by default) and their specs grouped by topic name."""
+    wanted = list(signals) if signals is not None else catalog.signal_keys(namespace)
+    topics: dict[str, list[SignalSpec]] = {}
+    for key in wanted:
+        topic, spec = catalog.signal(namespace, key)
+        topics.setdefault(topic.name, []).append(spec)
+    return wanted, topics
+
+
 def read_signals(path: str | Path, namespace: str, signals: Iterable[str] | None = None,
                  catalog: TopicCatalog | None = None, required: bool = False) -> dict[str, Series]:
     """Read the signals of `namespace` from a bag, by header stamp, in SI.
@@ -336,11 +349,7 @@ def read_signals(path: str | Path, namespace: str, signals: Iterable[str] | None
     """
     path = Path(path)
     catalog = catalog or load_topics()
-    wanted = list(signals) if signals is not None else catalog.signal_keys(namespace)
-    topics: dict[str, list[SignalSpec]] = {}
-    for key in wanted:
-        topic, spec = catalog.signal(namespace, key)
-        topics.setdefault(topic.name, []).append(spec)
+    wanted, topics = signals_by_topic(catalog, namespace, signals)
     contents = bag_contents(path)
     for name, (msg_type, _) in contents.topics.items():
         expected = catalog.by_name(name)

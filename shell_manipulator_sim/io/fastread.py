@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import BagError, DataError, one_line
 from ..topics import SignalSpec, TopicCatalog, load_topics
-from .bags import Series, _open_reader, stamp_seconds
+from .bags import Series, _open_reader, signals_by_topic, stamp_seconds
 
 BATCH = 32768     # messages per topic held as raw bytes before decoding
 
@@ -437,11 +437,7 @@ def read_signals_fast(path: str | Path, namespace: str, signals: Iterable[str] |
     rosbags' message iterator even for MCAP files (for tests)."""
     path = Path(path)
     catalog = catalog or load_topics()
-    wanted = list(signals) if signals is not None else catalog.signal_keys(namespace)
-    topics: dict[str, list[SignalSpec]] = {}
-    for key in wanted:
-        topic, spec = catalog.signal(namespace, key)
-        topics.setdefault(topic.name, []).append(spec)
+    wanted, topics = signals_by_topic(catalog, namespace, signals)
     reader = _open_reader(path)
     try:
         present: dict[str, str] = {}

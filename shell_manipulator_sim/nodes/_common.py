@@ -64,20 +64,6 @@ def required_message_class(type_name: str, topic: str) -> type:
     return cls
 
 
-def set_field(msg: Any, path: Sequence[tuple[str, int | None]], value: float) -> None:
-    """Set a numeric leaf given as a msg_configs SignalSpec path (sequence elements must exist)."""
-    node = msg
-    for name, index in path[:-1]:
-        node = getattr(node, name)
-        if index is not None:
-            node = node[index]
-    name, index = path[-1]
-    if index is None:
-        setattr(node, name, float(value))
-    else:
-        getattr(node, name)[index] = float(value)
-
-
 def stamp_of(msg: Any) -> float:
     """Header stamp in seconds, with the same float operations as io.bags.stamp_seconds."""
     stamp = msg.header.stamp

@@ -61,13 +61,11 @@ class Dimension:
         return self.lower + (self.upper - self.lower) * u
 
 
-@dataclass(frozen=True)
-class Effect:
-    """An extension switched on with parameter values (and its signal if sensor-side)."""
+class _ExtensionRef:
+    """What an effect and a candidate share: the extension's name and, if sensor-side, its signal."""
 
     name: str
-    values: tuple[tuple[str, float], ...]
-    signal: str = ""
+    signal: str
 
     @property
     def label(self) -> str:
@@ -80,6 +78,15 @@ class Effect:
     @property
     def kind(self) -> str:
         return self.spec.kind
+
+
+@dataclass(frozen=True)
+class Effect(_ExtensionRef):
+    """An extension switched on with parameter values (and its signal if sensor-side)."""
+
+    name: str
+    values: tuple[tuple[str, float], ...]
+    signal: str = ""
 
     def value(self, key: str) -> float:
         for k, v in self.values:
@@ -93,22 +100,10 @@ class Effect:
 
 
 @dataclass(frozen=True)
-class Candidate:
+class Candidate(_ExtensionRef):
     name: str
     dimensions: tuple[Dimension, ...]
     signal: str = ""
-
-    @property
-    def label(self) -> str:
-        return f"{self.name}@{self.signal}" if self.signal else self.name
-
-    @property
-    def spec(self) -> ExtensionSpec:
-        return EXTENSIONS[self.name]
-
-    @property
-    def kind(self) -> str:
-        return self.spec.kind
 
     @property
     def indicator(self) -> str:
