@@ -113,7 +113,7 @@ def _simulate(args, rig: dict, params) -> tuple[dict, dict]:
     from ..io.bags import Series
 
     try:
-        from ..model.simulation import PressureInput, simulate
+        from ..model.simulation import simulate
     except ImportError as exc:
         raise UserError(f"--simulate: the model is not available ({exc}); give --sim BAG instead") from None
     missing = [k for k in ("pressure_rodless", "pressure_rod") if k not in rig]
@@ -129,16 +129,21 @@ def _simulate(args, rig: dict, params) -> tuple[dict, dict]:
     t1 = min(float(p_a.t[-1]), float(p_b.t[-1]))
     if not t1 > t0:
         raise UserError(f"{args.rig_bag}: the two chamber pressures do not overlap in time")
-    # the model starts at t = 0: shift the rig's stamps, and shift the results back
-    shifted = PressureInput.from_series(Series(p_a.t - t0, p_a.values, p_a.unit, p_a.topic),
-                                        Series(p_b.t - t0, p_b.values, p_b.unit, p_b.topic))
+    from ..refine.measurement import measured_view, sensor_effects, true_pressure_input
+
+    # the model starts at t = 0: shift the rig's stamps, and shift the results back. An extended parameter
+    # file's sensor-side extensions: the readings undone on the driving pressures, and the model outputs read as
+    # the rig's sensors would record them (as refine compared them)
+    shifted = true_pressure_input(params, p_a, p_b, t0)
     started = time.perf_counter()
     result = simulate(params, duration=t1 - t0, pressure_input=shifted)
+    view = measured_view(params, result.t, result.signals)
     sim = {}
     for key in result.signals:
         s = result.series(key)
-        sim[key] = Series(s.t + t0, s.values, s.unit, s.topic)
+        sim[key] = Series(s.t + t0, view[key], s.unit, s.topic)
     info = {"t0_s": t0, "duration_s": t1 - t0, "wall_time_s": time.perf_counter() - started,
+            "sensor_extensions": sorted(sensor_effects(params)),
             **{k: v for k, v in result.stats.items() if isinstance(v, (int, float))}}
     return sim, info
 

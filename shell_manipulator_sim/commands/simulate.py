@@ -22,10 +22,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
     import math
 
     from ..errors import ConfigError
-    from ..model.simulation import PressureInput, simulate, summary, write_simulation_bag
+    from ..model.simulation import simulate, summary, write_simulation_bag
+    from ..refine.measurement import measured_view, sensor_effects, true_pressure_input
     from ._common import check_output
 
     params = load_params_from_args(args)
@@ -42,11 +44,17 @@ def run(args: argparse.Namespace) -> int:
 
         rig = read_input_signals(args.pressures, "rig", ["pressure_rodless", "pressure_rod"],
                                  strictly_increasing=True)
-        pressure_input = PressureInput.from_series(rig["pressure_rodless"], rig["pressure_rod"])
+        # an extended parameter file's sensor-side extensions on the pressures: the physical ones drive the model
+        pressure_input = true_pressure_input(params, rig["pressure_rodless"], rig["pressure_rod"])
     result = simulate(params, args.duration, pressure_input, args.output_rate)
-    out = summary(result)
+    out = summary(result)             # of the physical run
+    sensed = sorted(sensor_effects(params))
+    if sensed:
+        out["sensor_extensions"] = sensed
     if args.out:
-        counts = write_simulation_bag(args.out, result, clock=args.clock, storage=args.storage)
+        # the bag holds the signals as the rig's sensors would record them (the file's sensor extensions)
+        written = dataclasses.replace(result, signals=measured_view(params, result.t, result.signals))
+        counts = write_simulation_bag(args.out, written, clock=args.clock, storage=args.storage)
         out["bag"] = str(args.out)
         out["messages"] = sum(counts.values())
     if args.json:

@@ -196,32 +196,29 @@ def load_run_params(params_file: str, overrides: Sequence[str], drive_mode: str)
 
 def input_corrections(params) -> dict[str, Any]:
     """Sensor-side extensions of the parameter file on the driving pressures (signal -> MeasurementEffect)."""
-    if not any(e.enabled for e in params.extensions.values()):
-        return {}
-    from ..refine.effects import enabled_sensor_effects
-    from ..refine.measurement import transforms
+    from ..refine.measurement import sensor_effects
 
-    per_signal = transforms(enabled_sensor_effects(params))
-    return {k: v for k, v in per_signal.items() if k in INPUT_SIGNALS}
+    return {k: v for k, v in sensor_effects(params).items() if k in INPUT_SIGNALS}
 
 
 def output_corrections(params) -> dict[str, Any]:
     """Sensor-side extensions of the parameter file on every model output (signal -> MeasurementEffect):
     published sim signals read as the rig's sensors would record them (refine.measurement.measured_view)."""
-    if not any(e.enabled for e in params.extensions.values()):
-        return {}
-    from ..refine.effects import enabled_sensor_effects
-    from ..refine.measurement import transforms
+    from ..refine.measurement import sensor_effects
 
-    return transforms(enabled_sensor_effects(params))
+    return sensor_effects(params)
 
 
 def apply_output_corrections(outputs: Sequence["OutputTopic"], corrections: dict[str, Any], log) -> None:
     """Per output topic: gain and offset per signal; a sensor delay shifts the stamps of the whole message,
     which is one sensor's reading (encoder angle and rate, laser position and velocity)."""
+    from ..rig.sensors import NEUTRAL
+
     for out in outputs:
-        out.scales = [corrections[k].scale if k in corrections else 1.0 for k in out.keys]
-        out.offsets = [corrections[k].offset if k in corrections else 0.0 for k in out.keys]
+        out.sensors = [corrections.get(k, NEUTRAL) for k in out.keys]
+        out.scales = [e.scale for e in out.sensors]
+        out.offsets = [e.offset for e in out.sensors]
+        out.gain_offset = any(g != 1.0 for g in out.scales) or any(out.offsets)
         delays = {corrections[k].delay for k in out.keys if k in corrections and corrections[k].delay != 0.0}
         if len(delays) > 1:
             log.warning(f"{out.spec.name}: different sensor delays on one message ({sorted(delays)}); "
@@ -277,9 +274,11 @@ class OutputTopic:
     encoder: TopicEncoder
     publisher: Any = None
     count: int = 0
-    scales: list[float] | None = None     # sensor-side extensions (output_corrections), None: neutral
+    sensors: list[Any] | None = None      # per key: sensor-side extensions (output_corrections), None: neutral
+    scales: list[float] | None = None     # their gains and offsets
     offsets: list[float] | None = None
-    delay_ns: int = 0
+    gain_offset: bool = False             # any gain or offset not neutral
+    delay_ns: int = 0                     # the message's sensor delay, a stamp shift
 
 
 def output_topics(catalog: TopicCatalog, signal_keys: Sequence[str]) -> tuple[float, list[OutputTopic]]:
@@ -459,10 +458,10 @@ class SimulatorNode(ManagedNode):
             self.input_topics.append(spec)
 
     def _input_callback(self, channel: str, key: str, decoder: RawDecoder):
-        correction = self.corrections.get(key)
-        delay = correction.delay if correction is not None else 0.0
-        scale = correction.scale if correction is not None else 1.0
-        offset = correction.offset if correction is not None else 0.0
+        from ..refine.measurement import true_reading
+        from ..rig.sensors import NEUTRAL
+
+        correction = self.corrections.get(key, NEUTRAL)
         counts = self.input_counts
         decoder_topic = self.catalog.signal("rig", key)[0].name
 
@@ -483,10 +482,11 @@ class SimulatorNode(ManagedNode):
             if self.state not in (WAITING, RUNNING):
                 return
             # a sensor-side extension undone: the physical pressure behind the reading (refine's to_true)
-            if not self.pairing.add(channel, t - delay, (value - offset) / scale):
+            t_true, value_true = true_reading(t, value, correction)
+            if not self.pairing.add(channel, t_true, value_true):
                 self._input_jumped_back(channel, t)
                 if self.state in (WAITING, RUNNING):
-                    self.pairing.add(channel, t - delay, (value - offset) / scale)
+                    self.pairing.add(channel, t_true, value_true)
 
         return callback
 
@@ -709,11 +709,12 @@ class SimulatorNode(ManagedNode):
         stamps = np.rint((chunk.t + self.origin) * 1e9).astype(np.int64).tolist()
         indices = np.rint(chunk.t * self.output_rate).astype(np.int64).tolist()
         for out in self.outputs:
-            if out.scales is None or (not out.delay_ns and all(g == 1.0 for g in out.scales)
-                                      and not any(out.offsets)):
+            if not out.gain_offset:
                 columns = [signals[k].tolist() for k in out.keys]
             else:
-                columns = [(signals[k] * g + b).tolist() for k, g, b in zip(out.keys, out.scales, out.offsets)]
+                from ..refine.measurement import sensor_gain_offset
+
+                columns = [sensor_gain_offset(signals[k], e).tolist() for k, e in zip(out.keys, out.sensors)]
             publish, encode, every, delay_ns = out.publisher.publish, out.encoder.encode, out.every, out.delay_ns
             for i in range(n):
                 if indices[i] % every == 0:

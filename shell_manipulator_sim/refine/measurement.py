@@ -4,10 +4,15 @@ The rig's sensors read  measured(t) = scale * true(t - delay) + offset  (rig/sen
 output is turned into what the sensor would record with `to_measured`; a measured model input (pressures and
 positions that drive a replay) is turned back into the physical quantity with `to_true`.
 
+    effects = sensor_effects(params)                 # signal -> MeasurementEffect ({} for a plain file)
+    drive = true_pressure_input(params, p_A, p_B)    # measured chamber pressures -> the model's input
     view = measured_view(params, t, sim_signals)     # model outputs as the rig's sensors would read them
 
-`measured_view` is what a consumer of an extended parameter file (compare, the comparison node) applies to
-the simulated signals before comparing them with a rig recording.
+These are what every consumer of an extended parameter file uses: `simulate --pressures`, `compare
+--simulate` and refine's luffing replay (to_true on the driving pressures, to_measured on the outputs), and
+the simulator node, which streams: it undoes a reading sample by sample (`true_reading`, the delay as a stamp
+shift) and gives its outputs the sensors' gain and offset (`sensor_gain_offset`, the delay as a stamp shift
+of the whole message).
 """
 from __future__ import annotations
 
@@ -17,6 +22,13 @@ import numpy as np
 
 from ..rig.sensors import NEUTRAL, MeasurementEffect
 from .effects import Effect, enabled_sensor_effects
+
+
+def sensor_effects(params) -> dict[str, MeasurementEffect]:
+    """Per signal: the combined sensor-side extensions enabled in a parameter file ({} when none is)."""
+    if not any(e.enabled for e in params.extensions.values()):
+        return {}
+    return transforms(enabled_sensor_effects(params))
 
 
 def transforms(effects: Iterable[Effect]) -> dict[str, MeasurementEffect]:
@@ -37,21 +49,55 @@ def _shifted(t: np.ndarray, values: np.ndarray, shift: float) -> np.ndarray:
     return np.interp(t + shift, t, values)
 
 
+def sensor_gain_offset(values, effect: MeasurementEffect):
+    """The sensor's gain and offset on true values (scalar or array); the delay is the caller's time base."""
+    return effect.scale * values + effect.offset
+
+
+def without_gain_offset(values, effect: MeasurementEffect):
+    """The true values behind readings (scalar or array), the inverse of sensor_gain_offset."""
+    return (values - effect.offset) / effect.scale
+
+
+def true_reading(t: float, value: float, effect: MeasurementEffect) -> tuple[float, float]:
+    """One reading stamped t undone: the physical value and the time it held (t - delay). The streaming form
+    of to_true (no interpolation: the sample keeps its value and moves in time)."""
+    return t - effect.delay, without_gain_offset(value, effect)
+
+
 def to_measured(t: np.ndarray, values: np.ndarray, effect: MeasurementEffect) -> np.ndarray:
     """What the sensor records for a true signal: scale * true(t - delay) + offset."""
     if effect == NEUTRAL:
         return values
-    return effect.scale * _shifted(t, values, -effect.delay) + effect.offset
+    return sensor_gain_offset(_shifted(t, values, -effect.delay), effect)
 
 
 def to_true(t: np.ndarray, values: np.ndarray, effect: MeasurementEffect) -> np.ndarray:
     """The physical signal behind a recording: (measured(t + delay) - offset) / scale."""
     if effect == NEUTRAL:
         return values
-    return (_shifted(t, values, effect.delay) - effect.offset) / effect.scale
+    return without_gain_offset(_shifted(t, values, effect.delay), effect)
+
+
+def true_pressure_input(params, p_A, p_B, t0: float = 0.0):
+    """model.simulation.PressureInput from measured chamber pressures (io.bags.Series, p_A rodless, p_B rod):
+    on p_A's stamps - t0 (p_B interpolated onto them, as PressureInput.from_series), each pressure turned into
+    the physical one behind the reading by the file's sensor-side extensions on it (to_true)."""
+    from ..io.bags import Series
+    from ..model.simulation import PressureInput
+
+    measured = PressureInput.from_series(Series(np.asarray(p_A.t, dtype=float) - t0, p_A.values, p_A.unit, p_A.topic),
+                                         Series(np.asarray(p_B.t, dtype=float) - t0, p_B.values, p_B.unit, p_B.topic))
+    effects = sensor_effects(params)
+    a, b = effects.get("pressure_rodless", NEUTRAL), effects.get("pressure_rod", NEUTRAL)
+    if a == NEUTRAL and b == NEUTRAL:
+        return measured
+    return PressureInput(measured.t, to_true(measured.t, measured.p_A, a), to_true(measured.t, measured.p_B, b))
 
 
 def measured_view(params, t: np.ndarray, signals: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Model outputs as the rig's sensors would read them, with the parameter file's sensor extensions."""
-    per_signal = transforms(enabled_sensor_effects(params))
+    per_signal = sensor_effects(params)
+    if not per_signal:
+        return dict(signals)
     return {k: to_measured(t, np.asarray(v, dtype=float), per_signal.get(k, NEUTRAL)) for k, v in signals.items()}
