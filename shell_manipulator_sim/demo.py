@@ -47,6 +47,33 @@ def step_simulation() -> None:
     print("  " + format_summary(out).replace("\n", "\n  "))
 
 
+def _command(*argv: str) -> None:
+    """A step through the CLI, as a rig engineer would type it (shown first)."""
+    from . import cli
+
+    print("  $ shell-manipulator " + " ".join(argv), flush=True)
+    code = cli.main(list(argv))
+    if code != 0:
+        raise SystemExit(code)
+
+
+def step_compare() -> None:
+    """The paper's validation set-up: the model driven by a session's measured chamber pressures."""
+    from .resources import bags_dir
+
+    _command("compare", str(bags_dir() / "luffing_load_clean"), "--simulate", "--quiet",
+             "--csv", str(OUT / "compare_luffing_load.csv"))
+
+
+def step_identify() -> None:
+    """Modified LuGre-film friction from the emulated friction-identification session (known truth)."""
+    from .params import default_params_path
+    from .resources import bags_dir
+
+    _command("identify-friction", str(bags_dir() / "friction_id_clean"), "--particles", "30", "--iterations", "100",
+             "--truth", str(default_params_path()), "--out", str(OUT / "identified_friction.yaml"))
+
+
 def step_refine() -> None:
     """refine on a bundled session with an undeclared effect, the second session held out."""
     from .commands.refine import before_after_table
@@ -67,6 +94,8 @@ def step_refine() -> None:
 
 
 STEPS = [("configuration", step_configuration), ("simulation (rigid frame, valve-driven luffing)", step_simulation),
+         ("compare: pressure-driven simulation against the rig session bags/luffing_load_clean", step_compare),
+         ("friction identification (MELPSO, quick: 30 particles x 100 iterations)", step_identify),
          ("refine: residual -> missing effect -> error before and after", step_refine)]
 
 
