@@ -164,7 +164,6 @@ def test_wrong_type(bags, capsys, tmp_path):
 
 
 def test_simulate_with_rig_pressures(capsys, tmp_path):
-    pytest.importorskip("shell_manipulator_sim.model.simulation")
     t = np.arange(0.0, 0.6, 5e-4)
     path = tmp_path / "rig"
     with SignalBagWriter(path) as bag:

@@ -16,7 +16,6 @@ from shell_manipulator_sim.io.bags import bag_contents, read_signals
 from shell_manipulator_sim.model.extensions import EXTENSIONS
 from shell_manipulator_sim.params import load_params
 from shell_manipulator_sim.rig.config import load_emulation_config
-from shell_manipulator_sim.rig.effects import EffectError
 from shell_manipulator_sim.rig.profiles import friction_profile
 from shell_manipulator_sim.rig.sensors import quantisation_step
 from shell_manipulator_sim.rig.sessions import emulate_session
@@ -28,14 +27,6 @@ S_A, S_B = PARAMS.hydraulics.area_rodless, PARAMS.hydraulics.area_rod_side
 BENCH = CFG.sessions.friction_id
 SHORT = 16.0   # s: the first segments (slow and medium sin^2 out and back, two pressure levels)
 SEED = 21
-
-
-def _has_model() -> bool:
-    try:
-        import shell_manipulator_sim.model.simulation  # noqa: F401
-        return True
-    except ImportError:
-        return False
 
 
 # ------------------------------------------------------------------------------------------ profile
@@ -272,16 +263,11 @@ def test_effects_never_reach_the_bag(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------------- luffing sessions
-needs_model = pytest.mark.skipif(not _has_model(), reason="model/simulation.py (manipulator model) not available yet")
-
-
 LUFF = CFG.sessions.luffing_load
 
 
 @pytest.fixture(scope="module")
 def luffing():
-    if not _has_model():
-        pytest.skip("model/simulation.py (manipulator model) not available yet")
     return emulate_session("luffing_load", {}, seed=SEED)
 
 
@@ -295,7 +281,6 @@ def _elevation_rate(session):
     return t, np.gradient(theta, t)
 
 
-@needs_model
 def test_luffing_records_all_channels_and_swings(luffing):
     assert set(luffing.signals) == {"hub_angle", "piston_position", "pressure_rodless", "pressure_rod", "strain_beam1",
                                     "strain_beam2"}
@@ -310,7 +295,6 @@ def test_luffing_records_all_channels_and_swings(luffing):
     assert elevation[-1] == pytest.approx(LUFF.swing_angle, abs=math.radians(0.5))
 
 
-@needs_model
 def test_joint_viscous_damping_costs_the_dissipated_energy(luffing):
     """Torque -c * rate at each of the two joints: over the rest-to-rest swing the cylinder must do the extra
     work 2 c int(rate^2) dt, seen in the recorded pressures and piston travel."""
@@ -330,7 +314,6 @@ def test_joint_viscous_damping_costs_the_dissipated_energy(luffing):
     assert work(damped) - work(luffing) == pytest.approx(dissipated, rel=0.1)
 
 
-@needs_model
 def test_clearance_change_lets_the_hubs_sink_further():
     """Larger radial clearance (wear): while settling under gravity the journals drop through it, and the
     cylinder (holding beam 1) is pushed back by a good part of the extra clearance."""
@@ -355,7 +338,6 @@ def _oscillation_frequency(t, x, t0, t1):
     return freqs[band][np.argmax(spectrum[band])]
 
 
-@needs_model
 def test_support_stiffness_change_lowers_the_luffing_mode():
     """The drive stiffness is the oil column k_h in series with the support K: the luffing mode scales with
     sqrt(1 / (1 / k_h + 1 / K)) (model-reference §4.4); seen in the recorded rodless pressure."""
@@ -376,7 +358,6 @@ def test_support_stiffness_change_lowers_the_luffing_mode():
     assert 8.0 < freqs[0.1] < 16.0     # reference §4.4: 11.7 Hz at K = 6.4e6 N/m
 
 
-@needs_model
 def test_valve_dead_band_delays_and_shortens_the_swing(luffing):
     """No flow while |spool| < dead band: the arm starts later, and with proportional control it stops short
     of the target by at most dead_band / K_p."""
@@ -431,8 +412,7 @@ def test_sample_bag_is_what_the_recipe_makes():
     """The held-out session with an injected effect: the stored bag equals a fresh emulation."""
     recipe = _sample_recipe()
     name = "friction_id_b"
-    if not (BAGS / name).is_dir():
-        pytest.skip(f"{BAGS / name} not generated")
+    assert (BAGS / name).is_dir(), f"{BAGS / name} missing (bags/ is part of the repository)"
     session, effects, seed = recipe[name]
     fresh = emulate_session(session, effects, seed=seed)
     stored = read_signals(BAGS / name, "rig")

@@ -18,7 +18,7 @@ from shell_manipulator_sim.identify.fit import identify_data
 from shell_manipulator_sim.identify.optimizers import learning_probabilities, melpso
 from shell_manipulator_sim.identify.problem import build_problem
 from shell_manipulator_sim.identify.rig_terms import RigTerms, load_rig_terms, rig_terms_dir
-from shell_manipulator_sim.identify.synthetic import (Segment, default_segments, synthetic_record, true_friction,
+from shell_manipulator_sim.identify.synthetic import (Segment, synthetic_record, true_friction,
                                                       write_record_bag)
 from shell_manipulator_sim.model import friction as fr
 from shell_manipulator_sim.params import load_params, replace_params

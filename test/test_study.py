@@ -7,7 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from shell_manipulator_sim.errors import ConfigError
@@ -105,8 +104,7 @@ def test_cli_clearance_json(tmp_path):
 def test_cli_pressure_driven_study_uses_the_bags_pressures(tmp_path):
     """The seed's set-up: every case driven by the same measured chamber pressures (sample rig session)."""
     bag = ROOT / "bags" / "luffing_load_clean"
-    if not bag.is_dir():
-        pytest.skip(f"{bag} not generated")
+    assert bag.is_dir(), f"{bag} missing (bags/ is part of the repository)"
     result = subprocess.run([sys.executable, "-m", "shell_manipulator_sim.cli", "study", "stiffness", "--values",
                              "6.4e6", "--pressures", str(bag), "--duration", "0.3", "--frame", "rigid", "--json"],
                             capture_output=True, text=True, timeout=600, cwd=ROOT)

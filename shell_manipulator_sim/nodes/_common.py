@@ -231,6 +231,32 @@ def wrong_publisher_types(node: Node, expected: Mapping[str, str]) -> list[str]:
 
 
 # ----------------------------------------------------------------------------------------------- nodes
+def status_value(value: Any) -> str:
+    """A diagnostic KeyValue's text: floats round-trip (repr), NaN as nan, booleans as YAML does, None empty."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "nan" if value != value else repr(value)
+    if value is None:
+        return ""
+    return str(value)
+
+
+def wait_for_acks(node: Node, publishers: Sequence[Any], timeout: float) -> None:
+    """Before a node ends: let every reliable subscriber acknowledge what was published (at most `timeout` s in
+    all; 0 = don't wait), or log which topic did not."""
+    from rclpy.duration import Duration
+
+    if timeout <= 0:
+        return
+    deadline = time.monotonic() + timeout
+    for pub in publishers:
+        remaining = max(deadline - time.monotonic(), 0.0)
+        if not pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))):
+            node.get_logger().warning(f"{pub.topic_name}: not every subscriber acknowledged within {timeout:g} s")
+            return
+
+
 class ManagedNode(Node):
     """A Node that can end its own run: `finish(code)` (done, or failed with one logged error line)."""
 

@@ -42,7 +42,7 @@ from typing import Any
 
 from ..errors import BagError
 from ..topics import TopicCatalog, load_topics
-from ._common import EXIT_OK, ManagedNode, NodeConfigError, declare, message_class, positive, run_node
+from ._common import EXIT_OK, ManagedNode, NodeConfigError, declare, message_class, positive, run_node, wait_for_acks
 
 NODE_NAME = "bag_player"
 CLOCK_SOURCES = ("log_time", "header")
@@ -451,18 +451,8 @@ class BagPlayer(ManagedNode):
         self.finish(EXIT_OK)
 
     def _wait_for_acks(self) -> None:
-        from rclpy.duration import Duration
-
-        if self.ack_timeout <= 0:
-            return
-        deadline = time.monotonic() + self.ack_timeout
         pubs = list(self.publishers_) + ([self.clock_pub] if self.clock_pub is not None else [])
-        for pub in pubs:
-            remaining = max(deadline - time.monotonic(), 0.0)
-            if not pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))):
-                self.get_logger().warning(f"{pub.topic_name}: not every subscriber acknowledged within "
-                                          f"{self.ack_timeout:g} s")
-                return
+        wait_for_acks(self, pubs, self.ack_timeout)
 
     def close(self, interrupted: bool) -> None:
         self.plan.close()

@@ -59,7 +59,7 @@ from ..compare.report import (AUTO_TOLERANCE_FACTOR, DEFAULT_MAX_LAG, DEFAULT_SK
 from ..errors import DataError, UserError
 from ..topics import SignalSpec, TopicCatalog, TopicSpec, load_topics
 from ._common import (EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, RawEncoder, declare, positive,
-                      required_message_class, run_node, steady_clock, wrong_publisher_types)
+                      required_message_class, run_node, status_value, steady_clock, wrong_publisher_types)
 
 NODE_NAME = "comparison"
 AUTO_TOLERANCE_SAMPLES = 51          # sim samples whose median interval sets an "auto" tolerance
@@ -467,7 +467,7 @@ class ComparisonNode(ManagedNode):
                 status.level = DiagnosticStatus.WARN
                 status.message = ("no rig samples" if not c.rig_samples else
                                   "no sim samples" if not c.sim_samples else "no aligned samples yet")
-            status.values = [KeyValue(key=k, value=_format_value(v)) for k, v in values.items()]
+            status.values = [KeyValue(key=k, value=status_value(v)) for k, v in values.items()]
             array.status.append(status)
         self.stats_pub.publish(array)
 
@@ -588,12 +588,6 @@ def _monotone_length(stamps: list, last: float, strict: bool) -> int:
             return i
         prev = t
     return len(stamps)
-
-
-def _format_value(value: Any) -> str:
-    if isinstance(value, float):
-        return "nan" if value != value else repr(value)
-    return str(value)
 
 
 def main(args: Sequence[str] | None = None) -> int:

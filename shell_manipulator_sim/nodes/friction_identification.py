@@ -40,7 +40,7 @@ import numpy as np
 from ..errors import UserError
 from ..topics import TopicCatalog, load_topics
 from ._common import (EXIT_FAILURE, EXIT_OK, EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, declare,
-                      positive, required_message_class, run_node, steady_clock, wrong_publisher_types)
+                      positive, required_message_class, run_node, status_value, steady_clock, wrong_publisher_types)
 
 NODE_NAME = "friction_identification"
 BALANCE_UNITS = {"moving_mass": "kg", "offset": "N", "position_stiffness": "N/m"}
@@ -60,7 +60,7 @@ def result_statuses(result, units: dict[str, str], name: str, source: str, out_p
     from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
     def kv(key: str, value: Any) -> KeyValue:
-        return KeyValue(key=key, value=_format_value(value))
+        return KeyValue(key=key, value=status_value(value))
 
     summary = DiagnosticStatus()
     summary.name = f"{name}: fit"
@@ -354,16 +354,6 @@ class FrictionIdentificationNode(ManagedNode):
 
 class _Cancelled(Exception):
     pass
-
-
-def _format_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return "nan" if value != value else repr(value)
-    if value is None:
-        return ""
-    return str(value)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -77,7 +77,6 @@ class Recorder(ManagedNode):
         from ..io.bags import SignalBagWriter
 
         self.catalog = catalog or load_topics()
-        name = self.get_name()
         self.bag_path = str(declare(self, "bag_path", "", "rosbag2 directory to write"))
         entries = declare(self, "topics", [], "topic names or namespaces (default: rig and sim)")
         storage = declare(self, "storage", "mcap", "mcap or sqlite3")
@@ -85,7 +84,7 @@ class Recorder(ManagedNode):
         self.counts_file = str(declare(self, "counts_file", "", "JSON file for the counts at shutdown"))
         period = declare(self, "type_check_period", 0.5, "seconds between publisher type checks")
         if not self.bag_path:
-            raise NodeConfigError(f"parameter bag_path is required")
+            raise NodeConfigError("parameter bag_path is required")
         period = positive(self, "type_check_period", period)
         self.topics = resolve_topics(self.catalog, entries)
         if Path(self.bag_path).exists() and not overwrite:

@@ -65,7 +65,8 @@ import numpy as np
 from ..errors import ConfigError, SimulationError, UserError
 from ..topics import TopicCatalog, TopicSpec, load_topics
 from ._common import (EXIT_FAILURE, EXIT_OK, EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, declare,
-                      positive, required_message_class, run_node, steady_clock, wrong_publisher_types)
+                      positive, required_message_class, run_node, status_value, steady_clock, wait_for_acks,
+                      wrong_publisher_types)
 
 NODE_NAME = "simulator"
 DRIVE_MODES = ("valve", "pressure")
@@ -783,7 +784,7 @@ class SimulatorNode(ManagedNode):
         status.message = (f"{self.state}" + (f" for {self.wait_reason}" if self.state == WAITING and self.wait_reason
                                              else "")
                           + f", t = {sim_t:.3f} s" + (", behind real time" if behind else ""))
-        status.values = [KeyValue(key=k, value=_format_value(v)) for k, v in values.items()]
+        status.values = [KeyValue(key=k, value=status_value(v)) for k, v in values.items()]
         array = DiagnosticArray()
         sec, nanosec = divmod(int(round((sim_t + self.origin) * 1e9)), _SEC_NS)
         array.header.stamp.sec, array.header.stamp.nanosec = sec, nanosec   # simulated time, like every sim topic
@@ -792,31 +793,13 @@ class SimulatorNode(ManagedNode):
         self.status_pub.publish(array)
 
     def _wait_for_acks(self) -> None:
-        from rclpy.duration import Duration
-
-        if self.ack_timeout <= 0:
-            return
-        deadline = time.monotonic() + self.ack_timeout
         pubs = [o.publisher for o in self.outputs] + [self.status_pub]
-        if self.clock_pub is not None:
-            pubs.append(self.clock_pub)
-        for pub in pubs:
-            remaining = max(deadline - time.monotonic(), 0.0)
-            if not pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))):
-                self.get_logger().warning(f"{pub.topic_name}: not every subscriber acknowledged within "
-                                          f"{self.ack_timeout:g} s")
-                return
+        wait_for_acks(self, pubs + ([self.clock_pub] if self.clock_pub is not None else []), self.ack_timeout)
 
     def close(self, interrupted: bool) -> None:
         if self.state in (WAITING, RUNNING):
             t = self.sim.t if self.sim is not None else 0.0
             self.get_logger().info(f"run {self.run_index} stopped at t = {t:.3f} s ({self.messages} messages)")
-
-
-def _format_value(value: Any) -> str:
-    if isinstance(value, float):
-        return "nan" if value != value else repr(value)
-    return str(value)
 
 
 def main(args: Sequence[str] | None = None) -> int:
