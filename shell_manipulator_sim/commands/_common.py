@@ -77,6 +77,9 @@ class StagedOutputs:
         import os
 
         os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)     # mkstemp makes it private; an output file is an ordinary file
         self._items.append((Path(tmp), target, False))
         return Path(tmp)
 

@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -148,34 +145,12 @@ def _simulate(args, rig: dict, params) -> tuple[dict, dict]:
     return sim, info
 
 
-def _stage_plots(target: Path) -> Path:
-    from ..errors import UserError
-
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise UserError(f"--plots {target}: directory {parent} does not exist")
-    if target.exists() and not target.is_dir():
-        raise UserError(f"--plots {target}: exists and is not a directory")
-    return Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
-
-
-def _commit_plots(staging: Path, target: Path, files: list[Path]) -> list[str]:
-    if not target.exists():
-        os.rename(staging, target)
-        return [str(target / f.name) for f in files]
-    out = []
-    for f in files:
-        os.replace(f, target / f.name)
-        out.append(str(target / f.name))
-    shutil.rmtree(staging, ignore_errors=True)
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     from ..compare import compare_sessions
     from ..errors import UserError
     from ..io.bags import bag_contents
     from ..progress import progress_bar
+    from ._common import StagedOutputs, check_output
     from ..topics import load_topics
 
     started = time.perf_counter()
@@ -188,13 +163,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--max-lag {args.max_lag}: must be a positive number")
     if args.csv_rate is not None and not (args.csv_rate > 0 and math.isfinite(args.csv_rate)):
         raise UserError(f"--csv-rate {args.csv_rate}: must be a positive number")
-    csv_path = Path(args.csv) if args.csv else None
-    if csv_path is not None:
-        parent = csv_path.parent if str(csv_path.parent) else Path(".")
-        if not parent.is_dir():
-            raise UserError(f"--csv {csv_path}: directory {parent} does not exist")
-        if csv_path.is_dir():
-            raise UserError(f"--csv {csv_path}: is a directory")
+    csv_path = check_output("--csv", args.csv, "file") if args.csv else None
+    if args.plots:
+        check_output("--plots", args.plots, "directory")
     signals = [s.strip() for s in args.signals.split(",") if s.strip()] if args.signals else None
     if signals:
         for key in signals:
@@ -259,33 +230,19 @@ def run(args: argparse.Namespace) -> int:
                                   skip_before=args.skip_before, max_lag=args.max_lag, signals=keys, progress=step)
     compare_s = time.perf_counter() - read_started - read_s
 
-    # outputs: everything staged first, renamed into place at the end
-    staged_csv = None
-    staging = None
+    # outputs: everything staged first, renamed into place together at the end
     csv_rows = None
-    plot_files: list[Path] = []
-    try:
+    plots: list[str] = []
+    with StagedOutputs() as staged:
         if csv_path is not None:
-            fd, tmp = tempfile.mkstemp(prefix=f".{csv_path.name}.", dir=csv_path.parent if str(csv_path.parent) else ".")
-            os.close(fd)
-            staged_csv = Path(tmp)
-            csv_rows = report.write_csv(staged_csv, rate=args.csv_rate)
+            csv_rows = report.write_csv(staged.file(csv_path), rate=args.csv_rate)
         if args.plots:
             from ..compare.plots import write_figures
 
-            staging = _stage_plots(Path(args.plots))
             clearance = params.joints.radial_clearance if params is not None else None
-            plot_files = write_figures(report, sim, staging, clearance=clearance)
-        if staged_csv is not None:
-            os.replace(staged_csv, csv_path)
-            staged_csv = None
-        plots = _commit_plots(staging, Path(args.plots), plot_files) if staging is not None else []
-        staging = None
-    finally:
-        if staged_csv is not None:
-            staged_csv.unlink(missing_ok=True)
-        if staging is not None:
-            shutil.rmtree(staging, ignore_errors=True)
+            plot_files = write_figures(report, sim, staged.directory(args.plots), clearance=clearance)
+            plots = [str(Path(args.plots) / f.name) for f in plot_files]
+        staged.commit()
 
     result = report.to_dict()
     result.update(rig_bag=str(args.rig_bag), sim_bag=str(args.sim) if args.sim else None,

@@ -2,12 +2,9 @@
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
-from ._common import emit_json, format_table
+from ._common import StagedOutputs, check_output, emit_json, format_table
 
 HELP = ("trace the model's residual on a rig session to a missing effect (model extension), fit it, and report "
         "the error before and after on held-out data")
@@ -63,19 +60,9 @@ def _check(args: argparse.Namespace) -> None:
     if args.skip_before is not None and not args.skip_before >= 0:
         raise UserError(f"--skip-before: must be >= 0, got {args.skip_before:g}")
     if args.report is not None:
-        target = Path(args.report)
-        parent = target.parent if str(target.parent) else Path(".")
-        if not parent.is_dir():
-            raise UserError(f"--report {target}: directory {parent} does not exist")
-        if target.exists() and not target.is_dir():
-            raise UserError(f"--report {target}: exists and is not a directory")
+        check_output("--report", args.report, "directory")
     if args.out is not None:
-        out = Path(args.out)
-        parent = out.parent if str(out.parent) else Path(".")
-        if not parent.is_dir():
-            raise UserError(f"--out {out}: directory {parent} does not exist")
-        if out.is_dir():
-            raise UserError(f"--out {out}: is a directory")
+        check_output("--out", args.out, "file")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,32 +82,18 @@ def run(args: argparse.Namespace) -> int:
                                model=args.model, min_speed=args.min_speed, drive=args.drive,
                                skip_before=args.skip_before, progress=progress)
     result = run_.result
-    # outputs: figures and the parameter file staged, then renamed into place (nothing half-written)
-    staging = None
+    # outputs: figures and the parameter file staged, then renamed into place together (nothing half-written)
     figures: list[str] = []
-    default_out = Path(args.report) / DEFAULT_OUT if args.report else Path(DEFAULT_OUT)
-    out = Path(args.out) if args.out else default_out
-    try:
+    out = Path(args.out) if args.out else (Path(args.report) / DEFAULT_OUT if args.report else Path(DEFAULT_OUT))
+    with StagedOutputs() as staged:
         if args.report:
             from ..refine.plots import write_figures
 
-            target = Path(args.report)
-            parent = target.parent if str(target.parent) else Path(".")
-            staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
-            files = write_figures(run_, staging)
-            if not args.out:
-                write_extended_params(staging / DEFAULT_OUT, run_)
-            else:
-                write_extended_params(out, run_)
-            figures = _commit(staging, target, files + ([] if args.out else [staging / DEFAULT_OUT]))
-            staging = None
-            figures = [f for f in figures if Path(f).name != DEFAULT_OUT or args.out]
-        else:
-            write_extended_params(out, run_)
-        result.model_out = str(out)
-    finally:
-        if staging is not None:
-            shutil.rmtree(staging, ignore_errors=True)
+            files = write_figures(run_, staged.directory(args.report))
+            figures = [str(Path(args.report) / f.name) for f in files]
+        write_extended_params(staged.file(out), run_)
+        staged.commit()
+    result.model_out = str(out)
     if args.json:
         out_json = result.to_json()
         out_json["figures"] = figures
@@ -130,18 +103,6 @@ def run(args: argparse.Namespace) -> int:
         for f in figures:
             print(f"wrote {f}")
     return 0
-
-
-def _commit(staging: Path, target: Path, files: list[Path]) -> list[str]:
-    if not target.exists():
-        os.rename(staging, target)
-        return [str(target / f.name) for f in files]
-    out = []
-    for f in files:
-        os.replace(f, target / f.name)
-        out.append(str(target / f.name))
-    shutil.rmtree(staging, ignore_errors=True)
-    return out
 
 
 def _params(p: dict) -> str:
