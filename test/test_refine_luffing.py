@@ -130,3 +130,25 @@ def test_command_extended_file_drives_compare(params, tmp_path, capsys):
     assert errors["extended"] < 0.01 * errors["base"]
     # refine's own held-out numbers are compare's (same replay, same skip, header stamps)
     assert errors["extended"] == pytest.approx(result["holdout_error_after"]["hub_angle"]["rmse"], rel=0.05)
+
+
+def test_two_effect_session_selects_both(params):
+    """Two undeclared effects at once, one on a driving pressure, one on a compared output: a 3 % rodless
+    transducer gain and a 5 ms hub encoder delay (0.6 s session). Alone, the gain is matched as well by a
+    constant force or a rod-side gain (each leaves the delay's share, and the gain leans on it), so only
+    fitting the two together, with the first one's stand-ins tried, gives both."""
+    effects = {"sensor_scale@pressure_rodless": 1.03, "sensor_delay@hub_angle": 0.005}
+    sessions = [SessionSignals(name, emulate_session(SESSION, effects, seed=seed, duration=0.6).signals)
+                for name, seed in (("fit", FIT_SEED), ("holdout", HOLDOUT_SEED))]
+    run = refine_sessions([sessions[0]], [sessions[1]], params, max_effects=2)   # 3 selects the same two, one round later
+    r = run.result
+    assert sorted(r.selected) == sorted(effects)
+    for e in r.selected_effects:
+        (value,) = e["params"].values()
+        assert value == pytest.approx(effects[f"{e['name']}@{e['signal']}"], rel=0.02), e
+    # the held-out error falls by more than 99 % on both signals, to within twice the true effects' error
+    truth = evaluate(run.model, (Effect("sensor_scale", (("scale", 1.03),), "pressure_rodless"),
+                                 Effect("sensor_delay", (("delay", 0.005),), "hub_angle")), {}).errors(HOLDOUT)
+    for s in r.signals:
+        assert r.holdout_error_after[s]["rmse"] < 0.01 * r.holdout_error_before[s]["rmse"], s
+        assert r.holdout_error_after[s]["rmse"] < 2.0 * truth[s]["rmse"], s

@@ -153,6 +153,16 @@ class LuffingSessionModel(SessionModel):
                 out.append(candidate(name, signal, bounds))
         return out
 
+    def related_candidates(self, cand: Candidate) -> set[str]:
+        """Labels of candidates that change a pressure replay the way `cand` does: a constant force and a gain
+        or zero error of either chamber's transducer all shift the drive force p_A s_A - p_B s_B, and over one
+        swing the chamber pressures move nearly together, so which of them it is shows only in what is left."""
+        if self.drive != "pressure":
+            return set()
+        family = {"constant_force_offset"} | {f"{n}@{k}" for n in ("sensor_scale", "measurement_offset")
+                                               for k in INPUTS}
+        return family - {cand.label} if cand.label in family else set()
+
     def is_cheap(self, cand: Candidate) -> bool:
         return cand.kind == "measurement" and cand.signal in self.signals
 
