@@ -251,7 +251,6 @@ class FrictionSessionModel(SessionModel):
         force_offset = extension_parameter(params, "constant_force_offset", "force")
         sensors = transforms([*enabled_sensor_effects(self.params), *effects])
         balance = {k: calibration.get(k, v) for k, v in self.balance.items()}
-        terms = self.terms
         out = []
         for index, rec in enumerate(self.records):
             if part not in rec.masks:

@@ -18,7 +18,9 @@ relative_holdout <= 1 - HOLDOUT_MARGIN (the held-out RMSE falls by at least 2 %)
 "very strong" 10 of Kass & Raftery (1995), because the effective sample counts are estimates (a windowed
 autocorrelation sum, uncertain by about a factor of two) and an open-loop replay's slow drift leaves only a
 few effective samples per signal. Further effects are added the same way, each against the model with
-the ones selected before, up to max_effects.
+the ones selected before, up to max_effects; from the second round on, the round's best candidate is also
+fitted jointly with the selected effects' values free, and with the last selected effect replaced by each
+of its stand-ins (see "stepwise selection with joint refits" below).
 
 Fitting: each candidate's parameters (1 or 2, bounded, searched in unit coordinates, log for wide scale
 ranges) are fitted jointly with the calibrated base parameters when the session model has them, by bounded
@@ -440,26 +442,155 @@ def calibrate_base(model: SessionModel, effects: tuple[Effect, ...] = ()) -> dic
     return {d.key: d.from_unit(x) for d, x in zip(dims, res.x)}
 
 
-def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[str], None] | None = None,
-               diagnose_fn=None) -> tuple[State, list[Round]]:
-    """Forward selection: returns the final state and the rounds (the first round's fits are the ranking)."""
+# ---- stepwise selection with joint refits -------------------------------------------------------------------
+# Plain forward selection adds one effect at a time and keeps the ones selected before at their values. When two
+# effects act together, the first one fitted alone absorbs part of the second one's residual (a pressure gain
+# fitted without the hub encoder delay leans on the delay's share of the hub error), and on a force balance a
+# sensor effect on one channel stands in for the same effect on another (p_A s_A - p_B s_B: a rodless gain and
+# a rod-side gain move the force alike over one swing). Then no second effect passes on top of the first. So
+# each round's best candidate is also fitted jointly with every selected effect's parameters free, and with
+# the last selected effect replaced by each of its alternatives: the passing candidates of its round that were
+# equivalent to it or are the same extension on another channel (fitted by least squares first: the scan's
+# coarse points can miss a sharp minimum). The variants are scored against the current model like any
+# candidate and ranked with them.
+ALTERNATIVES = 4               # alternatives kept per selected effect (the best-scored ones)
+JOINT_NFEV = 30                # least-squares evaluations of a joint refit (each a simulation when expensive)
+
+
+@dataclass
+class JointFit(CandidateFit):
+    """A candidate fitted together with the selected effects (their values refitted; one maybe replaced)."""
+
+    effects: tuple[Effect, ...] = ()         # the whole new set: refitted selected effects + the candidate
+    replaced: str = ""                       # label of the selected effect an alternative replaced
+    added_params: int = 0
+
+    def variant(self) -> str:
+        return f"joint, {self.replaced} -> {self.effects[-2].label}" if self.replaced else "joint"
+
+    @property
+    def label(self) -> str:
+        # its own label: the plain fit of the same candidate is ranked beside it
+        return f"{self.candidate.label} ({self.variant()})"
+
+
+def _normalised_vector(records, signals, weights) -> np.ndarray:
+    parts = [np.sqrt(weights[s]) * np.concatenate([r.residual(s) for r in records]) for s in signals]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def joint_fit(model: SessionModel, state: State, scorer: Scorer, members: list[tuple[Candidate, Effect]],
+              calibration: dict[str, float], added_params: int, replaced: str = "") -> JointFit | None:
+    """Bounded least squares over every member's parameters (and the calibrated base parameters) from their
+    current values; the last member is the candidate. None if the model cannot be run there."""
+    from scipy.optimize import least_squares
+
+    from ..errors import SimulationError
+
+    weights = scorer.weights()
+    cal_dims = list(model.calibration_dimensions)
+    layout = [(i, d) for i, (c, _) in enumerate(members) for d in c.dimensions]
+    cheap = all(model.is_cheap(c) for c, _ in members)
+
+    def unpack(u):
+        values: list[list[float]] = [[] for _ in members]
+        for (i, d), x in zip(layout, u[:len(layout)]):
+            values[i].append(d.from_unit(x))
+        effects = tuple(c.effect(v) for (c, _), v in zip(members, values))
+        cal = dict(calibration)
+        for d, x in zip(cal_dims, u[len(layout):]):
+            cal[d.key] = d.from_unit(x)
+        return effects, cal
+
+    def vector(u):
+        effects, cal = unpack(u)
+        vec = _normalised_vector(model.predict(effects, cal, FIT), model.signals, weights)
+        return vec if np.all(np.isfinite(vec)) else np.full(vec.shape, 1e150)
+
+    u0 = np.array([d.to_unit(members[i][1].value(d.key)) for i, d in layout] +
+                  [d.to_unit(calibration.get(d.key, d.neutral)) for d in cal_dims])
+    u0 = np.clip(u0, 1e-9, 1.0 - 1e-9)
+    start_evals = model.evaluations
+    try:
+        start_cost = float(np.sum(np.square(vector(u0))))
+        res = least_squares(vector, u0, bounds=(0.0, 1.0), x_scale=1.0, diff_step=1e-4 if cheap else 1e-2,
+                            method="trf", max_nfev=JOINT_NFEV)
+        u = res.x if 2.0 * res.cost < start_cost else u0
+        effects, cal = unpack(u)
+        ev = evaluate(model, effects, cal)
+    except (ValueError, SimulationError):
+        return None
+    cand = members[-1][0]
+    return JointFit(cand, effects[-1], cal, ev, scorer.delta_bic(ev, added_params), scorer.holdout_log_ratio(ev),
+                    scorer.relative(ev, FIT), scorer.relative(ev, HOLDOUT), model.evaluations - start_evals,
+                    effects=effects, replaced=replaced, added_params=added_params)
+
+
+def _alternatives(model: SessionModel, state: State, scorer: Scorer, fits: list[CandidateFit],
+                  chosen: CandidateFit, by_label: dict[str, Candidate]) -> list[tuple[Candidate, Effect]]:
+    """The candidates of the chosen one's round that could stand in for it: the ones equivalent to it (or that
+    the session model names as acting alike), and the same extensions on other channels (the data told the channel least well); each fitted by least squares on
+    top of the state, kept if it passes; best first."""
+    related = getattr(model, "related_candidates", None)
+    equivalent = set(chosen.equivalent_to) | (related(chosen.candidate) if related else set())
+    names = {chosen.candidate.name} | {f.candidate.name for f in fits if f.label in equivalent}
+    out = []
+    for f in fits:
+        if f is chosen or isinstance(f, JointFit) or f.candidate.label == chosen.candidate.label:
+            continue
+        if not (f.label in equivalent or f.candidate.name in names):
+            continue
+        base = [(by_label[e.label], e) for e in state.effects]
+        polished = joint_fit(model, state, scorer, [*base, (f.candidate, f.effect)], f.calibration,
+                             len(f.candidate.dimensions))
+        best = polished if polished is not None and (f.evaluation is None or polished.score < f.score) else f
+        if best.passes():
+            out.append((best.score, best.label, (best.candidate, best.effect)))
+    return [m for _, _, m in sorted(out)[:ALTERNATIVES]]
+
+
+def _effects_of(fit: CandidateFit, state: State) -> tuple[Effect, ...]:
+    return fit.effects if isinstance(fit, JointFit) else (*state.effects, fit.effect)
+
+
+def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[str], None] | None = None
+               ) -> tuple[State, list[Round]]:
+    """Forward selection (search.py) whose rounds also try each round's best candidate jointly with the
+    selected effects and with the last selected one replaced by its alternatives (see the note above)."""
     from .diagnostics import diagnose
 
-    diagnose_fn = diagnose_fn or diagnose
     calibration = calibrate_base(model)
     state = State((), calibration, evaluate(model, (), calibration))
+    by_label = {c.label: c for c in model.candidates()}
     rounds: list[Round] = []
-    selected_names: set[str] = set()
+    alternatives: list[tuple[Candidate, Effect]] = []
     for _ in range(max_effects):
-        diagnostics = diagnose_fn(state.evaluation.fit, model.variables(FIT, state.evaluation.fit), model.signals)
+        diagnostics = diagnose(state.evaluation.fit, model.variables(FIT, state.evaluation.fit), model.signals)
         scorer = Scorer(state.evaluation)
         fitter = CandidateFitter(model, state, scorer, diagnostics)
+        selected_names = {e.name for e in state.effects}
         fits = rank(fit_all(fitter, [c for c in model.candidates() if c.name not in selected_names], progress))
+        lead = next((f for f in fits if not f.skipped and f.evaluation is not None), None)
+        if lead is not None and state.effects:
+            base = [(by_label[e.label], e) for e in state.effects]
+            k = len(lead.candidate.dimensions)
+            variants = [joint_fit(model, state, scorer, [*base, (lead.candidate, lead.effect)], lead.calibration, k)]
+            last = state.effects[-1]
+            for alt_cand, alt_effect in alternatives:
+                if alt_cand.name == lead.candidate.name and alt_cand.signal == lead.candidate.signal:
+                    continue
+                members = [*base[:-1], (alt_cand, alt_effect), (lead.candidate, lead.effect)]
+                added = k + len(alt_cand.dimensions) - len(by_label[last.label].dimensions)
+                variants.append(joint_fit(model, state, scorer, members, lead.calibration, added, last.label))
+            if progress:
+                progress(f"{lead.label} (joint)")
+            fits = rank([*fits, *(v for v in variants if v is not None)])
         mark_equivalents(fits, model, scorer.weights())
         best = fits[0] if fits and fits[0].passes() else None
         rounds.append(Round(state, diagnostics, fits, best))
         if best is None:
             break
-        selected_names.add(best.candidate.name)
-        state = State((*state.effects, best.effect), best.calibration, best.evaluation)
+        alternatives = _alternatives(model, state, scorer, fits, best, by_label) \
+            if len(rounds) < max_effects else []
+        state = State(_effects_of(best, state), best.calibration, best.evaluation)
     return state, rounds
