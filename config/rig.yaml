@@ -48,6 +48,16 @@ joints:
   friction_coefficient: 0.1          # [L-typical]
   friction_v0: 1.0e-4
   friction_v1: 1.0e-3
+  # Flexible frame: how a bearing holds its hub's tilt about X, Y: free (seed, "misalignment neglected") |
+  # compliant | locked. compliant (with free play) because a 40 mm bearing at c = 25 um lets the journal tilt
+  # only 2c/L = 1.25e-3 rad, while free hubs sag 5.4e-3 rad under gravity alone (the journal would cut 84 um
+  # into the bore), and locked makes 40 mm bearings carry ~440 N m. It is also the only model whose load split
+  # follows the paper's trend: the right joint's share and peak rise with clearance (1058/1234/1676 N at
+  # 0.025/0.1/0.5 mm; free 1401/1432/1678, locked 966/879/679; paper 1283/1670/4478); free is closer to the
+  # paper's absolute peaks at 0.025 mm (left 3266 vs compliant 2782, paper 3253 N).
+  tilt_model: compliant
+  tilt_stiffness: 2.0e5              # K_n L^2 / 12 of the line contact, K_n = 1.5e9 N/m at 1 kN, c = 25 um [C]
+  tilt_free_play: true               # moment only beyond a tilt of 2 c / L (1.25e-3 rad at c = 25 um) [G]
 
 hydraulics:
   bore_diameter: 0.050               # [G]

@@ -112,6 +112,12 @@ class Joints:
     friction_coefficient: float = spec("1", ge=0.0, doc="mu of the modified Coulomb law")
     friction_v0: float = spec("m/s", ge=0.0, doc="below v0 the dynamic correction factor is 0")
     friction_v1: float = spec("m/s", gt=0.0, doc="above v1 the dynamic correction factor is 1")
+    tilt_model: Literal["free", "compliant", "locked"] = spec(
+        doc="flexible frame: how a bearing holds its hub's tilt about X, Y (free: no moment, the seed's planar hubs; "
+            "compliant: tilt_stiffness; locked: the hub keeps the journal's axis)")
+    tilt_stiffness: float = spec("N*m/rad", ge=0.0, doc="compliant: tilting stiffness of each bearing")
+    tilt_free_play: bool = spec(
+        doc="compliant: no moment while the tilt is within 2 c / L (the journal tilting freely in its bore)")
 
     @property
     def bearing_radius(self) -> float:

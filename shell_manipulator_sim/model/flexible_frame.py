@@ -11,15 +11,21 @@ Model-reference §3, §7.1, §9.3 ("Better"). Design decisions and why:
   The welds Φ1-Φ5 are the shared nodes (no constraint equations, no Baumgarte drift). Hubs are rigid links
   from the journal centre to the arm root; the ramming mass + shell is one rigid body (mass, 3 x 3 inertia,
   centre-of-mass offset) on the tip node of beam 4; point B is a rigid offset from its beam-1 node.
-* **Hub tilts locked to the journal axes** (the seed's "misalignment neglected"). With point joints and
-  free tilts the gravity load alone twists the arms (beam 3 end slopes) and tilts the hubs by 5.4e-3 rad,
-  four times the 1.25e-3 rad a 40 mm bearing with 25 um clearance allows: the real bearing carries that
-  moment. So each hub keeps X, Y, Z and its rotation about Z; the bearings take the moments about X and Y
-  as ideal constraint reactions (not reported). Consequence: the rigid body has 4 coordinates
-  (X, Y, Z, theta), not the rigid frame's 6, and the journal loads are statically indeterminate (the split
-  between the joints comes from the frame's elasticity, `static_journal_loads`).
+* **Bearing tilt compliance** (`joints.tilt_model`, `tilt_stiffness`, `tilt_free_play`). With point joints
+  and free tilts the gravity load alone twists the arms (beam 3 end slopes) and tilts the hubs by 5.4e-3 rad,
+  four times the 2c/L = 1.25e-3 rad a 40 mm bearing with 25 um clearance allows: the real bearing carries a
+  moment once the journal touches its bore at both ends. `free` (the seed's "misalignment neglected"): no
+  moment; the support is statically determinate and the journal loads are the rigid-body statics (W/2 on the
+  right). `locked`: each hub keeps the journal's axis (the tilt DOFs removed, ideal moment reactions, not
+  reported); the split comes from the frame's elasticity (right 572 N static). `compliant`: a moment
+  -k (|a| - a0)+ a/|a| on each hub's tilt vector a, k = tilt_stiffness (K_n L^2 / 12 of the line contact),
+  a0 = 2c/L with free play (applied in the right-hand side, `flex_tilt_spring`; energy `flex_tilt_energy`),
+  a0 = 0 without (a linear spring in the FE stiffness). Unless locked the FE frame has 6 rigid modes (the
+  tilts about X, Y too); the reduced body keeps 4 rigid coordinates (X, Y, Z, theta) and carries the two
+  rigid tilts as zero-frequency modes (spanned by the tilt constraint modes below), held by the journals.
 * **Craig-Bampton reduction, then mean axes.** Reference: hub 1 (X, Y, Z, rot Z) fixed; interface: hub 2
-  (X, Y, Z, rot Z), whose 4 constraint modes make the hub-2 compliance exact; 2 static attachment modes
+  (X, Y, Z, rot Z) and, unless locked, both hubs' tilts, whose 4 (8) constraint modes make the hub compliance
+  exact; 2 static attachment modes
   for unit forces at B (frame x, y: the cylinder force is large and concentrated); 2 for uniform body forces
   along frame x, y (gravity and the frame's acceleration, mostly on the 165 kg lumped mass); and the lowest
   fixed-interface modes, `4 * structure.modes_per_beam + structure.out_of_plane_modes` of them (the seed's
@@ -49,16 +55,16 @@ omega >= 110 rad/s; `ReducedFrame.gyroscopic` holds G for checks): the Coriolis 
 -theta' G eta' (G the skew part of the modes' rotation coupling), the theta-eta mass coupling G^T eta, and
 the rotary inertia of the bodies in M_soft.
 
-**Dynamic stiffening** (`effects.dynamic_stiffening`; false: the zero-order model, which keeps the
-softening M_soft): K_geo = theta'^2 D + f_x G_x + f_y G_y, with D, G_x, G_y the projected geometric
-stiffness matrices of the axial forces of three unit load cases of the installed frame (journal centres
-pinned, hub tilts locked, B held along the cylinder axis): centrifugal field (s_x, s_y, 0) per unit
-theta'^2, and uniform body forces along frame x and y. f is the uniform body force per unit mass in frame
-components, gravity minus the frame's translational acceleration: f = -A^T (sum of the non-gravity external
-forces on the frame) / m - theta'^2 S_perp / m (the centripetal part is in D). Its gravity part A^T g enters
-as the potential 1/2 eta^T (g'_x G_x + g'_y G_y) eta (energy-consistent); the acceleration remainder is added
-once the joint and cylinder forces are known (model/system.py). The angular-acceleration field and body
-forces along Z are not load cases (they make almost no axial force in these beams).
+**Dynamic stiffening** (`effects.dynamic_stiffening`; false: the zero-order model, which keeps the softening
+M_soft): K_geo = theta'^2 D + f_x G_x + f_y G_y, with D, G_x, G_y the projected geometric stiffness matrices
+of the axial forces of three unit load cases of the installed frame (journal centres pinned, the linear part
+of the bearing tilt model, B held along the cylinder axis): centrifugal field (s_x, s_y, 0) per unit theta'^2,
+and uniform body forces along frame x and y. f is the uniform body force per unit mass in frame components,
+gravity minus the frame's translational acceleration: f = -A^T (sum of the non-gravity external forces on the
+frame) / m - theta'^2 S_perp / m (the centripetal part is in D). Its gravity part A^T g enters as the
+potential 1/2 eta^T (g'_x G_x + g'_y G_y) eta (energy-consistent); the acceleration remainder is added once
+the joint and cylinder forces are known (model/system.py). The angular-acceleration field and body forces
+along Z are not load cases (they make almost no axial force in these beams).
 
 Outputs: bending strain at the gauges (centre of the lower side, mid-span of beams 1 and 2):
 eps = -y_f d(psi)/dx with y_f = +d (frame-local +y points down at theta0 = -180 deg; compression when the arm
@@ -79,19 +85,23 @@ from scipy.linalg import eigh
 from . import frame as fr
 from .beam import element_shape_functions, rod_element_matrices, shear_parameter, timoshenko_element_matrices
 
-N_RIGID = 4                      # X, Y, Z, theta (hub tilts locked)
+N_RIGID = 4                      # X, Y, Z, theta (the hub tilts are modal: see the note)
 RIGID_NAMES = ("X", "Y", "Z", "theta")
 MODE_STEP_LIMIT = 2.0 * math.pi / 8.0   # drop modes with a period below 8 max steps (see the note)
 N_ATTACHMENT = 2                 # static modes for forces at B along frame x and y
 N_BODY_FORCE = 2                 # static modes for uniform body forces along frame x and y
+REFERENCE_COMPONENTS = (0, 1, 2, 5)   # hub 1 held in the Craig-Bampton reduction: ux, uy, uz, rz
 INTERFACE_COMPONENTS = (0, 1, 2, 5)   # hub 2: ux, uy, uz, rz
+TILT_COMPONENTS = (3, 4)         # r_x, r_y of a hub: interface coordinates of both hubs unless locked
+TILT_NONE, TILT_LINEAR, TILT_FREE_PLAY = 0, 1, 2   # bearing tilt moment in the RHS: none / output only / applied
 
 # ---- layout of the flexible part of the body vector (after frame.VECTOR_LENGTH) -----------------------
 FX = fr.VECTOR_LENGTH
 (FX_N, FX_STIFFENING, FX_O_OMEGA2, FX_O_DAMP, FX_O_FC, FX_O_MD, FX_O_GX, FX_O_GY, FX_O_POINTS,
- FX_O_ROTATION, FX_O_STRAIN, FX_O_TIP, FX_O_CORRECTION) = range(FX, FX + 13)
+ FX_O_ROTATION, FX_O_STRAIN, FX_O_TIP, FX_O_CORRECTION, FX_TILT_MODE, FX_TILT_STIFFNESS, FX_TILT_PLAY,
+ FX_O_TILT) = range(FX, FX + 17)
 CORRECTION_POINTS = ("left_bearing", "right_bearing", "cylinder_B")   # forces of the quasi-static recovery
-FX_HEADER = FX + 16
+FX_HEADER = FX + 20
 
 # cache slots (after frame.py's)
 K_FC_ETA = 11                    # f_c . eta
@@ -115,7 +125,8 @@ class FrameFE:
     """3-D frame FE model of the welded frame, frame-local coordinates (x along the arm, y in-plane, z axis).
 
     DOFs: 6 per node (u_x, u_y, u_z, r_x, r_y, r_z). `transform` (6 N_all x n) maps the active DOFs to all
-    node DOFs: the arm roots are rigid links of the hub nodes, the hub tilts (r_x, r_y) are locked.
+    node DOFs: the arm roots are rigid links of the hub nodes; the hub tilts (r_x, r_y) are removed with
+    joints.tilt_model locked. `stiffness` holds the linear bearing tilt springs (compliant without free play).
     """
 
     nodes: np.ndarray            # (N_all, 3)
@@ -131,10 +142,15 @@ class FrameFE:
     rigid_modes: np.ndarray      # (n, 4): translations X, Y, Z and rotation about the hub axis (Z)
     mass_properties: tuple       # (mass, first moment (3,), second moment (3, 3)) incl. rotary inertia
     hub_mass: float
+    tilt: "TiltSprings"
 
     @property
     def n_dof(self) -> int:
         return self.stiffness.shape[0]
+
+    def tilt_rows(self, name: str) -> np.ndarray:
+        """(2, n): the tilt (r_x, r_y) of a hub ('left_bearing' / 'right_bearing'); zero rows when locked."""
+        return self.node_rows(self.points[name][0])[3:5]
 
     def node_rows(self, node: int) -> np.ndarray:
         """(6, n): the 6 DOFs of an (all-numbering) node in terms of the active DOFs."""
@@ -163,6 +179,47 @@ def _rigid_link(offset) -> np.ndarray:
     t = np.eye(6)
     t[:3, 3:] = -_skew(offset)
     return t
+
+
+@dataclass(frozen=True)
+class TiltSprings:
+    """How the bearings hold the hub tilts (joints.tilt_*; see the module note).
+
+    mode: TILT_NONE (locked: no tilt coordinates), TILT_LINEAR (free, or compliant without free play: the spring
+    is in the FE stiffness, the RHS only reports the moment) or TILT_FREE_PLAY (the RHS applies
+    M = -k (|a| - a0)+ a / |a| to each hub, a the hub's tilt vector, a0 = 2 c / L)."""
+
+    model: str
+    mode: int
+    stiffness: float             # N m / rad per hub (0: free)
+    free_play: float             # rad (a0; 0 unless TILT_FREE_PLAY)
+
+    @property
+    def locked(self) -> bool:
+        return self.model == "locked"
+
+    @property
+    def in_fe_stiffness(self) -> float:
+        """The linear spring put into the FE stiffness (N m / rad)."""
+        return self.stiffness if self.mode == TILT_LINEAR else 0.0
+
+    def moment(self, tilt: np.ndarray) -> np.ndarray:
+        """Moment of the bearing on the hub (2,) for a tilt vector (2,) (any mode but locked)."""
+        size = float(np.hypot(tilt[0], tilt[1]))
+        if size <= self.free_play:
+            return np.zeros(2)
+        return -self.stiffness * (1.0 - self.free_play / size) * np.asarray(tilt, float)
+
+
+def tilt_springs(params) -> TiltSprings:
+    j = params.joints
+    if j.tilt_model == "locked":
+        return TiltSprings("locked", TILT_NONE, 0.0, 0.0)
+    if j.tilt_model == "free":
+        return TiltSprings("free", TILT_LINEAR, 0.0, 0.0)
+    if j.tilt_free_play and j.radial_clearance > 0.0 and j.tilt_stiffness > 0.0:
+        return TiltSprings("compliant", TILT_FREE_PLAY, j.tilt_stiffness, 2.0 * j.radial_clearance / j.contact_length)
+    return TiltSprings("compliant", TILT_LINEAR, j.tilt_stiffness, 0.0)
 
 
 def _section(params):
@@ -301,10 +358,16 @@ def frame_fe(params) -> FrameFE:
     tip = beams["beam4"][-1]
     add_body(tip, mass, inertia, centre - X[tip])
 
-    # active DOFs: arm roots are rigid links of the hub nodes; hub tilts locked
+    # bearing tilt springs (linear, grounded: the journals are fixed; isotropic about the hub axis, so the same
+    # in the frame's axes at any luffing angle)
+    tilt = tilt_springs(params)
+    for j in (j1, j2):
+        for c in TILT_COMPONENTS:
+            K[6 * j + c, 6 * j + c] += tilt.in_fe_stiffness
+    # active DOFs: arm roots are rigid links of the hub nodes; hub tilts removed when locked
     slaves = {beams["beam1"][0]: j1, beams["beam2"][0]: j2}
     masters = [i for i in range(len(X)) if i not in slaves]
-    locked = {(j1, 3), (j1, 4), (j2, 3), (j2, 4)}
+    locked = {(j, c) for j in (j1, j2) for c in TILT_COMPONENTS} if tilt.locked else set()
     columns = {}
     for i in masters:
         for c in range(6):
@@ -345,41 +408,73 @@ def frame_fe(params) -> FrameFE:
               "cylinder_B": (bn, np.array([0.0, yb, 0.0])), "lumped_mass": (tip, centre - X[tip]),
               "tip": (tip, np.zeros(3))}
     return FrameFE(X, tuple(elements), T, Ka, Ma, tuple(MT), named, points, (tip, mass, inertia, centre - X[tip]),
-                   sec, psi4, (float(m_total), first, second), s.hub_mass)
+                   sec, psi4, (float(m_total), first, second), s.hub_mass, tilt)
 
 
 # ======================================================================================== static solutions
 
 def _cylinder_direction(params) -> np.ndarray:
-    """Unit vector A -> B at the initial angle, frame-local (3,)."""
+    """Unit vector A -> B at the initial angle, frame-local (3,). A sits support_axial_offset further out in Z
+    than B: the cylinder's small Z component makes a moment about the frame's Y axis (~9 N m at rest), which
+    free hub tilts must balance by journal forces along x."""
     h = params.hydraulics
     th = params.motion.initial_angle
     c, s = math.cos(th), math.sin(th)
     xb, yb = h.rod_attachment
     bg = np.array([c * xb - s * yb, s * xb + c * yb])
-    d = bg - np.asarray(h.support_position, float)
+    d = np.append(bg - np.asarray(h.support_position, float), -h.support_axial_offset)
     d /= np.linalg.norm(d)
-    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], 0.0])
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
 
 
 def installed_constraints(fe: FrameFE, params) -> np.ndarray:
     """Rows C (6, n) of the installed frame: journal centres pinned (x, y both, z at the left journal) and
-    B held along the cylinder axis. With the hub tilts locked this support is statically indeterminate."""
+    B held along the cylinder axis. With free hub tilts this support is statically determinate (6 rigid modes,
+    6 reactions); tilt springs or locked tilts make it indeterminate (the frame's elasticity splits the load)."""
     left = fe.point_rows("left_bearing")
     right = fe.point_rows("right_bearing")
     along = _cylinder_direction(params) @ fe.point_rows("cylinder_B")
     return np.vstack([left, right[:2], along[None, :]])
 
 
-def supported_static(fe: FrameFE, constraints: np.ndarray, load: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Static displacement u and constraint reactions (forces on the frame) of K u = load + C^T lambda, C u = 0."""
-    n, m = fe.n_dof, constraints.shape[0]
-    kkt = np.zeros((n + m, n + m))
-    kkt[:n, :n] = fe.stiffness
-    kkt[:n, n:] = -constraints.T
-    kkt[n:, :n] = constraints
-    sol = np.linalg.solve(kkt, np.concatenate([load, np.zeros(m)]))
-    return sol[:n], sol[n:]
+def supported_static(fe: FrameFE, constraints: np.ndarray, load: np.ndarray,
+                     free_play: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Static displacement u and constraint reactions (forces on the frame) of K u = load + C^T lambda + tilt
+    moments, C u = 0. The free-play tilt springs (nonlinear) are included unless free_play is False."""
+    rows = ([fe.tilt_rows("left_bearing"), fe.tilt_rows("right_bearing")]
+            if free_play and fe.tilt.mode == TILT_FREE_PLAY else [])
+    return _static_with_tilt_springs(fe.stiffness, constraints.T, constraints, load, rows, fe.tilt)
+
+
+def _static_with_tilt_springs(k, forces, constraints, load, tilt_rows, tilt: TiltSprings, iterations: int = 50):
+    """Solve k u - forces lam - sum_h R_h^T M(R_h u) = load, constraints u = 0 by Newton (the dead-zone tilt
+    springs M of `TiltSprings.moment` are piecewise smooth: a few iterations). Returns (u, lam)."""
+    n, m = k.shape[0], constraints.shape[0]
+    u = np.zeros(n)
+    lam = np.zeros(m)
+    for _ in range(iterations):
+        kt = k.copy()
+        residual = k @ u - forces @ lam - load
+        for rows in tilt_rows:
+            a = rows @ u
+            size = float(np.hypot(a[0], a[1]))
+            residual -= rows.T @ tilt.moment(a)
+            if size > tilt.free_play:
+                unit = a / size
+                tangent = tilt.stiffness * ((1.0 - tilt.free_play / size) * np.eye(2)
+                                            + tilt.free_play / size * np.outer(unit, unit))
+                kt += rows.T @ tangent @ rows
+        kkt = np.zeros((n + m, n + m))
+        kkt[:n, :n] = kt
+        kkt[:n, n:] = -forces
+        kkt[n:, :n] = constraints
+        step = np.linalg.solve(kkt, -np.concatenate([residual, constraints @ u]))
+        u += step[:n]
+        lam += step[n:]
+        if not tilt_rows or np.abs(step[:n]).max() <= 1e-11 * max(np.abs(u).max(), 1e-30):
+            return u, lam
+    raise RuntimeError(f"static solution with the free-play tilt springs: Newton did not converge in {iterations} "
+                       "iterations")
 
 
 def gravity_load(fe: FrameFE, params, angle: float | None = None) -> np.ndarray:
@@ -456,6 +551,7 @@ class ReducedFrame:
     point_rows: dict                     # name -> (3, n) frame-local displacement per mode
     points: dict                         # name -> (3,) frame-local position
     hub_rotation_rows: np.ndarray        # (2, n) rotation about Z of hubs 1, 2 per mode
+    tilt_rows: np.ndarray                # (2, 2, n) tilt (r_x, r_y) of hubs 1, 2 per mode (0 when locked)
     strain_rows: np.ndarray              # (2, n) bending strain at the gauges of beams 1, 2
     tip_row: np.ndarray                  # (n,) tip-of-beam-4 deflection (frame y) relative to hub 1
     output_correction: np.ndarray        # (3, 3, 3): strain 1, strain 2, tip per unit force (frame x, y, z)
@@ -474,21 +570,35 @@ def fixed_interface_count(params) -> int:
     return 4 * s.modes_per_beam + s.out_of_plane_modes
 
 
+def interface_dofs(fe: FrameFE) -> tuple[list[int], list[int]]:
+    """Active-DOF indices of the Craig-Bampton reference (hub 1: ux, uy, uz, rz) and interface (hub 2: ux, uy,
+    uz, rz; and both hubs' tilts r_x, r_y unless locked)."""
+    def dof(name, c):
+        cols = fe.transform[6 * fe.node[name] + c]
+        return int(np.argmax(cols)) if cols.max() == 1.0 else None
+
+    ref = [dof("journal_left", c) for c in REFERENCE_COMPONENTS]
+    gam = [dof("journal_right", c) for c in INTERFACE_COMPONENTS]
+    if not fe.tilt.locked:
+        gam += [dof(name, c) for name in ("journal_left", "journal_right") for c in TILT_COMPONENTS]
+    assert None not in ref + gam
+    return ref, gam
+
+
 def craig_bampton_basis(fe: FrameFE, n_fixed: int) -> tuple[np.ndarray, dict]:
-    """[4 hub-2 constraint modes, 2 attachment modes at B, 2 body-force modes, n_fixed fixed-interface modes]
-    with hub 1 fixed. The body-force modes (static response to uniform loads along frame x, y) make the sag
-    under gravity and the frame's acceleration exact, the 165 kg lumped mass on beam 4 above all."""
+    """[hub-2 (and tilt) constraint modes, 2 attachment modes at B, 2 body-force modes, n_fixed fixed-interface
+    modes] with hub 1 held. The body-force modes (static response to uniform loads along frame x, y) make the sag
+    under gravity and the frame's acceleration exact, the 165 kg lumped mass on beam 4 above all. The tilt
+    constraint modes make the hubs' tilt compliance exact (free tilts: the frame's rigid tilts about X, Y are in
+    their span), whatever the bearing tilt spring; the fixed-interface modes are those of the tilt-locked frame."""
     n = fe.n_dof
-    cols = fe.transform[6 * fe.node["journal_left"]:6 * fe.node["journal_left"] + 6]
-    ref = [int(np.argmax(cols[c])) for c in INTERFACE_COMPONENTS]
-    cols2 = fe.transform[6 * fe.node["journal_right"]:6 * fe.node["journal_right"] + 6]
-    gam = [int(np.argmax(cols2[c])) for c in INTERFACE_COMPONENTS]
+    ref, gam = interface_dofs(fe)
     inner = np.setdiff1d(np.arange(n), ref + gam)
     kii = fe.stiffness[np.ix_(inner, inner)]
     mii = fe.mass[np.ix_(inner, inner)]
-    constraint = np.zeros((n, 4))
+    constraint = np.zeros((n, len(gam)))
     constraint[inner] = -np.linalg.solve(kii, fe.stiffness[np.ix_(inner, gam)])
-    constraint[gam, np.arange(4)] = 1.0
+    constraint[gam, np.arange(len(gam))] = 1.0
     forces = np.hstack([fe.point_rows("cylinder_B")[:N_ATTACHMENT].T,
                         fe.mass @ fe.rigid_modes[:, :N_BODY_FORCE]])
     attachment = np.zeros((n, N_ATTACHMENT + N_BODY_FORCE))
@@ -497,7 +607,7 @@ def craig_bampton_basis(fe: FrameFE, n_fixed: int) -> tuple[np.ndarray, dict]:
     _, vectors = eigh(kii, mii, subset_by_index=[0, n_fixed - 1])
     fixed = np.zeros((n, n_fixed))
     fixed[inner] = vectors
-    return np.hstack([constraint, attachment, fixed]), {"interface": 4, "attachment": N_ATTACHMENT,
+    return np.hstack([constraint, attachment, fixed]), {"interface": len(gam), "attachment": N_ATTACHMENT,
                                                         "body_force": N_BODY_FORCE, "fixed_interface": n_fixed}
 
 
@@ -557,9 +667,10 @@ def _reduce(params) -> ReducedFrame:
     cons = installed_constraints(fe, params)
     stiff = params.effects.dynamic_stiffening
     if stiff:
-        u_c, _ = supported_static(fe, cons, centrifugal_field(fe))
-        u_x, _ = supported_static(fe, cons, fe.mass @ psi[:, 0])
-        u_y, _ = supported_static(fe, cons, fe.mass @ psi[:, 1])
+        # unit load cases (linear: free-play tilt springs left out, they hardly change the axial forces)
+        u_c, _ = supported_static(fe, cons, centrifugal_field(fe), free_play=False)
+        u_x, _ = supported_static(fe, cons, fe.mass @ psi[:, 0], free_play=False)
+        u_y, _ = supported_static(fe, cons, fe.mass @ psi[:, 1], free_play=False)
         d = shapes.T @ geometric_stiffness(fe, _axial_forces(fe, u_c)) @ shapes
         g_x = shapes.T @ geometric_stiffness(fe, _axial_forces(fe, u_x)) @ shapes
         g_y = shapes.T @ geometric_stiffness(fe, _axial_forces(fe, u_y)) @ shapes
@@ -570,6 +681,7 @@ def _reduce(params) -> ReducedFrame:
     point_rows = {name: fe.point_rows(name) @ shapes for name in names}
     points = {name: fe.point_position(name) for name in names}
     rot = np.vstack([fe.rotation_rows("left_bearing")[2] @ shapes, fe.rotation_rows("right_bearing")[2] @ shapes])
+    tilt_rows = np.stack([fe.tilt_rows("left_bearing") @ shapes, fe.tilt_rows("right_bearing") @ shapes])
     # strains: curvature at the gauge node, mean of both adjacent elements
     fibre = params.structure.strain_gauge.distance
     strain_full = np.zeros((2, fe.n_dof))
@@ -595,16 +707,17 @@ def _reduce(params) -> ReducedFrame:
     for k, name in enumerate(CORRECTION_POINTS):
         correction[:, k, :] = outputs_d @ (fe.point_rows(name) @ dropped_shapes).T
     return ReducedFrame(fe, shapes, omega, dropped, counts, f_c, sym(soft), sym(d), sym(g_x), sym(g_y), gyro,
-                        point_rows, points, rot, strain, tip_row, correction, fe.mass_properties,
+                        point_rows, points, rot, tilt_rows, strain, tip_row, correction, fe.mass_properties,
                         params.structure.modal_damping_ratio,
                         {"frequencies_hz": (omega / (2 * np.pi)).tolist(), "dropped_modes_hz": list(dropped),
-                         "basis": counts})
+                         "basis": counts, "tilt_model": fe.tilt.model, "tilt_stiffness": fe.tilt.stiffness,
+                         "tilt_free_play_rad": fe.tilt.free_play})
 
 
 def _cache_key(params) -> str:
     return repr((params.structure, params.hydraulics.rod_attachment, params.hydraulics.support_position,
                  params.motion.initial_angle, params.effects.shell_load, params.effects.dynamic_stiffening,
-                 params.solver.max_step, params.environment.gravity))
+                 params.solver.max_step, params.environment.gravity, tilt_springs(params)))
 
 
 _REDUCED: dict = {}
@@ -638,7 +751,7 @@ def flexible_frame_vector(params, reduced: ReducedFrame | None = None) -> np.nda
               ("gx", red.stiffening_x.ravel()), ("gy", red.stiffening_y.ravel()),
               ("points", np.concatenate([red.point_rows[p].ravel() for p in POINT_ORDER])),
               ("rotation", red.hub_rotation_rows.ravel()), ("strain", red.strain_rows.ravel()), ("tip", red.tip_row),
-              ("correction", red.output_correction.ravel())]
+              ("correction", red.output_correction.ravel()), ("tilt", red.tilt_rows.ravel())]
     size = FX_HEADER + sum(b.size for _, b in blocks)
     v = np.zeros(size)
     v[fr.BODY_KIND] = fr.BODY_FLEXIBLE
@@ -650,9 +763,13 @@ def flexible_frame_vector(params, reduced: ReducedFrame | None = None) -> np.nda
     v[fr.POINTS:fr.POINTS + 3 * fr.N_POINTS] = np.concatenate([red.points[p] for p in POINT_ORDER])
     v[FX_N] = n
     v[FX_STIFFENING] = 1.0 if params.effects.dynamic_stiffening else 0.0
+    tilt = red.fe.tilt
+    v[FX_TILT_MODE] = tilt.mode
+    v[FX_TILT_STIFFNESS] = tilt.stiffness
+    v[FX_TILT_PLAY] = tilt.free_play
     offset = FX_HEADER
     slots = (FX_O_OMEGA2, FX_O_DAMP, FX_O_FC, FX_O_MD, FX_O_GX, FX_O_GY, FX_O_POINTS, FX_O_ROTATION,
-             FX_O_STRAIN, FX_O_TIP, FX_O_CORRECTION)
+             FX_O_STRAIN, FX_O_TIP, FX_O_CORRECTION, FX_O_TILT)
     for slot, (_, data) in zip(slots, blocks):
         v[slot] = offset
         v[offset:offset + data.size] = data
@@ -697,7 +814,7 @@ def initial_coordinates(params, reduced: ReducedFrame | None = None) -> np.ndarr
 
     j_left, j_right, j_b = jac("left_bearing"), jac("right_bearing"), jac("cylinder_B")
     e_loc = _cylinder_direction(params)
-    e = np.array([c * e_loc[0] - s * e_loc[1], s * e_loc[0] + c * e_loc[1], 0.0])
+    e = np.array([c * e_loc[0] - s * e_loc[1], s * e_loc[0] + c * e_loc[1], e_loc[2]])
     g_b = j_b.T @ e
     reactions = np.vstack([j_left, j_right[:2]])           # 5 force components on the bearings
     rot = np.zeros(nb)
@@ -705,15 +822,14 @@ def initial_coordinates(params, reduced: ReducedFrame | None = None) -> np.ndarr
     rot[4:] = red.hub_rotation_rows[1]
     k_q = np.zeros((nb, nb))
     k_q[4:, 4:] = np.diag(red.frequencies ** 2)
-    size = nb + 6
-    a = np.zeros((size, size))
-    a[:nb, :nb] = k_q
-    a[:nb, nb:nb + 5] = -reactions.T
-    a[:nb, nb + 5] = -g_b
-    a[nb:nb + 5, :nb] = reactions
-    a[nb + 5, :nb] = rot
-    sol = np.linalg.solve(a, np.concatenate([q_ext, np.zeros(6)]))
-    q = sol[:nb].copy()
+    tilt_rows = []
+    if red.fe.tilt.mode == TILT_FREE_PLAY:
+        for h in range(2):
+            rows = np.zeros((2, nb))
+            rows[:, 4:] = red.tilt_rows[h]
+            tilt_rows.append(rows)
+    q, _ = _static_with_tilt_springs(k_q, np.column_stack([reactions.T, g_b]), np.vstack([reactions, rot]), q_ext,
+                                     tilt_rows, red.fe.tilt)
     q[3] += th
     return q
 
@@ -943,6 +1059,57 @@ def flex_apply_hub_load(y, bv, cache, side, ux, uy, fx, fy, fz, torque, W, row):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def flex_tilt_spring(y, bv, side, W, row):
+    """Bearing tilt of hub `side`: (|tilt| [rad], |moment of the bearing on the hub| [N m]); with free play
+    (TILT_FREE_PLAY) the moment -k (|a| - a0)+ a / |a| is added to the modal forces W[row] (R^T M). With a linear
+    spring (in the modal stiffness already) the moment is only reported; locked tilts report 0."""
+    mode = bv[FX_TILT_MODE]
+    if mode == TILT_NONE:
+        return 0.0, 0.0
+    n = int(bv[FX_N])
+    o = int(bv[FX_O_TILT]) + 2 * n * side
+    ax = 0.0
+    ay = 0.0
+    for j in range(n):
+        eta = y[N_RIGID + j]
+        ax += bv[o + j] * eta
+        ay += bv[o + n + j] * eta
+    size = math.sqrt(ax * ax + ay * ay)
+    k = bv[FX_TILT_STIFFNESS]
+    if mode == TILT_LINEAR:
+        return size, k * size
+    play = bv[FX_TILT_PLAY]
+    if size <= play:
+        return size, 0.0
+    scale = -k * (1.0 - play / size)
+    mx = scale * ax
+    my = scale * ay
+    for j in range(n):
+        W[row, N_RIGID + j] += bv[o + j] * mx + bv[o + n + j] * my
+    return size, -scale * size
+
+
+@numba.njit(cache=True, error_model="numpy")
+def flex_tilt_energy(y, bv):
+    """Elastic energy of the free-play tilt springs (the linear ones are in the modal stiffness)."""
+    if bv[FX_TILT_MODE] != TILT_FREE_PLAY:
+        return 0.0
+    n = int(bv[FX_N])
+    energy = 0.0
+    for side in range(2):
+        o = int(bv[FX_O_TILT]) + 2 * n * side
+        ax = 0.0
+        ay = 0.0
+        for j in range(n):
+            ax += bv[o + j] * y[N_RIGID + j]
+            ay += bv[o + n + j] * y[N_RIGID + j]
+        excess = math.sqrt(ax * ax + ay * ay) - bv[FX_TILT_PLAY]
+        if excess > 0.0:
+            energy += 0.5 * bv[FX_TILT_STIFFNESS] * excess * excess
+    return energy
+
+
+@numba.njit(cache=True, error_model="numpy")
 def flex_hub_angle(y, nq, bv, side):
     """Rotation of hub `side` about Z: (angle, rate)."""
     n = int(bv[FX_N])
@@ -1045,4 +1212,5 @@ def flex_energy(y, nq, bv, cache, gravity, W, row_md):
                 sx += bv[o_gx + i * n + j] * y[N_RIGID + j]
                 sy += bv[o_gy + i * n + j] * y[N_RIGID + j]
             elastic += 0.5 * y[N_RIGID + i] * (-gravity * s * sx - gravity * c * sy)
+    elastic += flex_tilt_energy(y, bv)
     return t, gravity * (bv[fr.MASS] * y[1] + cache[fr.K_SUY]), elastic

@@ -112,8 +112,9 @@ assert N_FRICTION_STATES == 3 and X_FV - X_Z == 2
  AUX_ELX, AUX_ELY, AUX_ELZ, AUX_ERX, AUX_ERY, AUX_ERZ,
  AUX_GAP0, AUX_GAP1, AUX_GAP2, AUX_GAP3, AUX_RATE0, AUX_RATE1, AUX_RATE2, AUX_RATE3,
  AUX_FNL, AUX_FNR, AUX_SPOOL, AUX_COMMAND, AUX_THETA_REF, AUX_QA, AUX_QB,
- AUX_STRAIN1, AUX_STRAIN2, AUX_TIP, AUX_TIP_RATE, AUX_ACC, AUX_OK) = range(43)
-N_AUX = 43
+ AUX_STRAIN1, AUX_STRAIN2, AUX_TIP, AUX_TIP_RATE, AUX_ACC,
+ AUX_TILT_LEFT, AUX_TILT_RIGHT, AUX_TILT_MOMENT_LEFT, AUX_TILT_MOMENT_RIGHT, AUX_OK) = range(47)
+N_AUX = 47
 AUX_GAP = AUX_GAP0
 AUX_GAP_RATE = AUX_RATE0
 AUX_NAMES = ("theta", "theta_rate", "x_p", "v_p", "p_A", "p_B", "F_C", "F_f",
@@ -122,7 +123,8 @@ AUX_NAMES = ("theta", "theta_rate", "x_p", "v_p", "p_A", "p_B", "F_C", "F_f",
              "gap_left", "gap_right", "gap_axial_left", "gap_axial_right",
              "gap_rate_left", "gap_rate_right", "gap_rate_axial_left", "gap_rate_axial_right",
              "F_n_left", "F_n_right", "spool", "command", "theta_ref", "Q_A", "Q_B",
-             "strain_beam1", "strain_beam2", "tip_deflection", "tip_velocity", "piston_acceleration", "ok")
+             "strain_beam1", "strain_beam2", "tip_deflection", "tip_velocity", "piston_acceleration",
+             "tilt_left", "tilt_right", "tilt_moment_left", "tilt_moment_right", "ok")
 assert len(AUX_NAMES) == N_AUX
 
 # ---- latch vector: per contact the latched onset rate, then the in-contact flags ---------------------------
@@ -477,6 +479,12 @@ def system_rhs(t, y, D, row, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, au
         aux[AUX_GAP + ka] = delta_a
         aux[AUX_GAP_RATE + ka] = rate_a
         aux[AUX_FNL + side] = fn
+        if flexible:     # the bearing's tilting moment (joints.tilt_model); the rigid frame's bearings take none
+            tilt, moment = ff.flex_tilt_spring(y, bv, side, W, rq)
+        else:
+            tilt, moment = math.sqrt(y[fr.I_TILT_X] ** 2 + y[fr.I_TILT_Y] ** 2), 0.0
+        aux[AUX_TILT_LEFT + side] = tilt
+        aux[AUX_TILT_MOMENT_LEFT + side] = moment
 
     # ---- cylinder between A (support) and B (beam 1)
     rb0, rb1, rb2, vb0, vb1, vb2, bb0, bb1, bb2 = body_point(y, nq, bv, S, fr.POINT_CYLINDER_B, W, rjb)
