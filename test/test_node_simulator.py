@@ -157,7 +157,9 @@ def test_pressure_driven_by_played_rig_session(ros, tmp_path):
     end = read_signals(LUFFING, "rig", ["pressure_rodless"])["pressure_rodless"].t[-1]
     sim = start_node("simulator", {"drive_mode": "pressure", "use_sim_time": True, "exit_when_done": True,
                                    "duration": float(end), "input_timeout": 5.0, "wait_for_subscribers": 1,
-                                   "wait_for_topics": [HUB.name]}, ros.domain_id)
+                                   # a loaded machine: the observer may take a while to acknowledge all 2002
+                                   # samples, and a publisher that exits first loses the rest
+                                   "ack_timeout": 30.0, "wait_for_topics": [HUB.name]}, ros.domain_id)
     player = None
     try:
         assert ros.spin_until(lambda: hub.sub.get_publisher_count() >= 1, 60.0), sim.output
