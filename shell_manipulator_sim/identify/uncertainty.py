@@ -83,9 +83,12 @@ def estimate_uncertainty(problem: FitProblem, u: np.ndarray, step: float = 1e-4)
     w, V = np.linalg.eigh(normalised)
     w = np.maximum(w, EIGEN_FLOOR * max(float(w.max()), 1e-300))
     inv_normalised = (V / w) @ V.T
-    cov = s2 * (N / max(n_eff, 1.0)) * inv_normalised / np.outer(scale, scale)
-    sigma = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    corr = cov / np.outer(np.maximum(sigma, 1e-300), np.maximum(sigma, 1e-300))
+    # a parameter the data does not move at all (zero sensitivity) gets an infinite standard error and no
+    # correlation (NaN): it is reported unidentifiable below, not a floating-point warning
+    with np.errstate(over="ignore", invalid="ignore"):
+        cov = s2 * (N / max(n_eff, 1.0)) * inv_normalised / np.outer(scale, scale)
+        sigma = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        corr = cov / np.outer(np.maximum(sigma, 1e-300), np.maximum(sigma, 1e-300))
     std = {n: float(s) for n, s in zip(names, sigma)}
     rel = {}
     for i, (n, d) in enumerate(zip(names, problem.dimensions)):
