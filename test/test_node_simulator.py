@@ -157,8 +157,6 @@ def test_pressure_driven_by_played_rig_session(ros, tmp_path):
     end = read_signals(LUFFING, "rig", ["pressure_rodless"])["pressure_rodless"].t[-1]
     sim = start_node("simulator", {"drive_mode": "pressure", "use_sim_time": True, "exit_when_done": True,
                                    "duration": float(end), "input_timeout": 5.0, "wait_for_subscribers": 1,
-                                   # a loaded machine: the observer may take a while to acknowledge all 2002
-                                   # samples, and a publisher that exits first loses the rest
                                    "ack_timeout": 30.0, "wait_for_topics": [HUB.name]}, ros.domain_id)
     player = None
     try:
@@ -174,6 +172,9 @@ def test_pressure_driven_by_played_rig_session(ros, tmp_path):
             player.close()
         sim.close()
     offline = offline_pressure_run(LUFFING)
+    # the samples are in this process's reader (acknowledged) but a loaded machine may not have handed them all
+    # to the callback yet when the status says done: take the rest before comparing
+    ros.spin_until(lambda: len(hub) >= offline.t.size, 30.0)
     t, angle = hub_series(hub)
     np.testing.assert_array_equal(np.round(t * 1e9).astype(np.int64), np.round(offline.t * 1e9).astype(np.int64))
     replay_error = np.abs(angle - offline.signals["hub_angle"]).max()
