@@ -98,6 +98,20 @@ def spin_until_exit(ros, proc: testing.NodeProcess, timeout: float) -> int:
     return proc.wait(1.0)
 
 
+def spin_until_quiet(ros, sink, quiet: float = 0.5, timeout: float = 30.0) -> bool:
+    """Spin until `sink` has received nothing for `quiet` seconds: on a loaded machine samples the publisher
+    has long sent (and this process's reader acknowledged) can still be waiting for their callback."""
+    deadline = time.monotonic() + timeout
+    count, since = len(sink), time.monotonic()
+    while time.monotonic() < deadline:
+        ros.spin_for(0.05)
+        if len(sink) != count:
+            count, since = len(sink), time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return True
+    return False
+
+
 def wait_for_log(proc: testing.NodeProcess, pattern: str, timeout: float) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

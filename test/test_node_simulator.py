@@ -14,7 +14,8 @@ import pytest
 from shell_manipulator_sim.io.bags import read_signals
 from shell_manipulator_sim.topics import load_topics
 
-from node_testing import RawSink, bag_messages, error_lines, spin_until_exit, start_node, wait_exit, wait_for_log
+from node_testing import (RawSink, bag_messages, error_lines, spin_until_exit, spin_until_quiet, start_node, wait_exit,
+                          wait_for_log)
 
 CATALOG = load_topics()
 ROOT = Path(__file__).resolve().parent.parent
@@ -106,6 +107,7 @@ def test_valve_run_recorded_matches_offline_simulate(ros, tmp_path):
             sim.close()
         recorder.close()
     n = int(round(duration * 1000)) + 1
+    assert spin_until_quiet(ros, early) and spin_until_quiet(ros, late)      # take what is still queued here
     # never faster than real time (slower only when the machine cannot keep up; the node logs what it achieved)
     achieved = float(re.search(r"run 1 done: .* \(real-time factor ([0-9.]+)", sim.output).group(1))
     assert 0.0 < achieved <= 1.02, sim.output
@@ -376,10 +378,12 @@ def test_start_and_reset_services(ros):
         assert not again.success and "already" in again.message
         result = call(reset)
         assert result.success and "idle" in result.message
-        ros.spin_for(0.3)
+        # reset: nothing more published (once the samples sent before the reset have all been taken here; a
+        # node still publishing at 1 kHz never goes quiet)
+        assert spin_until_quiet(ros, hub, quiet=0.5, timeout=20.0)
         stopped = len(hub)
-        ros.spin_for(0.3)
-        assert len(hub) == stopped                                # reset: nothing more published
+        ros.spin_for(0.5)
+        assert len(hub) == stopped
         second = call(start)
         assert second.success and "run 2 started" in second.message
         assert ros.spin_until(lambda: len(hub) >= stopped + 200, 20.0)
