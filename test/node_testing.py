@@ -151,5 +151,14 @@ class RawSink:
         return len(self.items)
 
 
+def assert_one_error_line_each(procs: Mapping[str, testing.NodeProcess], expected: Mapping[str, str]) -> None:
+    """Each bad-input node logged exactly one error line, holding its expected text, and no traceback."""
+    for name, text in expected.items():
+        output = procs[name].output
+        errors = error_lines(output)
+        assert len(errors) == 1 and text in errors[0], (name, output)
+        assert "Traceback" not in output, (name, output)
+
+
 def python() -> str:
     return sys.executable

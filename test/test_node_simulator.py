@@ -14,8 +14,8 @@ import pytest
 from shell_manipulator_sim.io.bags import read_signals
 from shell_manipulator_sim.topics import load_topics
 
-from node_testing import (RawSink, bag_messages, error_lines, spin_until_exit, spin_until_quiet, start_node, wait_exit,
-                          wait_for_log)
+from node_testing import (RawSink, assert_one_error_line_each, bag_messages, error_lines, spin_until_exit,
+                          spin_until_quiet, start_node, wait_exit, wait_for_log)
 
 CATALOG = load_topics()
 ROOT = Path(__file__).resolve().parent.parent
@@ -430,11 +430,7 @@ def test_bad_input(ros, tmp_path):
         for proc in procs.values():
             proc.close()
         node.destroy_publisher(pub)
-    for name, (_, text) in cases.items():
-        output = procs[name].output
-        errors = error_lines(output)
-        assert len(errors) == 1 and text in errors[0], (name, output)
-        assert "Traceback" not in output, (name, output)
+    assert_one_error_line_each(procs, {name: text for name, (_, text) in cases.items()})
 
 
 def test_sensor_extensions_shape_the_published_outputs():
