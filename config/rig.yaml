@@ -128,8 +128,10 @@ solver:
   atol_velocity: 1.0e-7
   atol_pressure: 10.0
   atol_other: 1.0e-6
+  atol_modal_velocity: 1.0e-6       # flexible frame: 10x atol_velocity (issue 4 speed; studies within 0.04 %)
   initial_step: 1.0e-6
-  max_step: 1.0e-4
+  max_step: 1.0e-4                   # rigid frame
+  flexible_max_step: 2.0e-4          # flexible frame; keeps the modes up to 1.25 kHz (period >= 4 steps)
   min_step: 1.0e-12
   output_rate: 1000.0
   penetration_limit: 1.0e-3

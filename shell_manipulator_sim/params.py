@@ -249,8 +249,12 @@ class Solver:
     atol_velocity: float = spec("m/s", gt=0.0)
     atol_pressure: float = spec("Pa", gt=0.0)
     atol_other: float = spec("1", gt=0.0)
+    atol_modal_velocity: float = spec("m/s", gt=0.0, doc="flexible frame: tolerance of a modal rate, as the velocity "
+                                      "it gives the attachment point or tip it moves most (rigid rates: atol_velocity)")
     initial_step: float = spec("s", gt=0.0)
-    max_step: float = spec("s", gt=0.0)
+    max_step: float = spec("s", gt=0.0, doc="maximum step of the rigid frame")
+    flexible_max_step: float = spec("s", gt=0.0, doc="maximum step with effects.flexible_frame; elastic modes with a "
+                                    "period below 4 such steps are dropped (quasi-static recovery in the outputs)")
     min_step: float = spec("s", gt=0.0)
     output_rate: float = spec("Hz", gt=0.0)
     penetration_limit: float = spec("m", gt=0.0, doc="penetration beyond this is divergence")
@@ -258,6 +262,10 @@ class Solver:
     def validate(self) -> None:
         if not self.min_step < self.initial_step <= self.max_step:
             raise ValueError("initial_step: must satisfy min_step < initial_step <= max_step")
+
+    def step_limit(self, flexible_frame: bool) -> float:
+        """The integrator's maximum step for the rigid or the flexible frame (the initial step is clipped to it)."""
+        return self.flexible_max_step if flexible_frame else self.max_step
 
 
 @dataclass(frozen=True)

@@ -82,8 +82,8 @@ def test_reduced_frequencies_match_the_fe_eigenvalues(params, tilt):
     assert elastic[0] > 15.0                                       # the frame's lowest mode: 15-21 Hz
     assert np.allclose(elastic[:8], exact[:8], rtol=5e-3), (elastic[:8], exact[:8])
     assert np.all(elastic[:8] >= exact[:8] * (1 - 1e-9))           # Rayleigh-Ritz: from above
-    # modes faster than 8 maximum steps per period are dropped (and only those)
-    limit = ff.MODE_STEP_LIMIT / (2 * np.pi * p.solver.max_step)
+    # modes faster than 4 maximum steps (of the flexible frame) per period are dropped (and only those)
+    limit = ff.MODE_STEP_LIMIT / (2 * np.pi * p.solver.flexible_max_step)
     assert model.max() <= limit and all(f > limit for f in reduced.dropped_hz)
     # mean axes: the modes carry no momentum (block-diagonal mass matrix)
     m_red = reduced.shapes.T @ fe.mass @ reduced.shapes
@@ -319,7 +319,8 @@ CONSERVATIVE = {"joints.restitution": 1.0, "effects.joint_friction": False, "eff
                 "motion.controller.position_gain": 0.0, "motion.controller.velocity_feedforward": 0.0,
                 "effects.varying_oil_mass": False, "structure.modal_damping_ratio": 0.0,
                 "solver.rtol": 1e-8, "solver.atol_position": 1e-11, "solver.atol_velocity": 1e-9,
-                "solver.atol_pressure": 0.1, "solver.max_step": 2e-5}
+                "solver.atol_pressure": 0.1, "solver.max_step": 2e-5, "solver.flexible_max_step": 2e-5,
+                "solver.atol_modal_velocity": 1e-9}
 
 
 @pytest.mark.parametrize("stiffening, tilt, clearance", [(False, "free_play", 100e-6), (True, "free_play", None),

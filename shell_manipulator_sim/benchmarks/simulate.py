@@ -79,7 +79,8 @@ def baseline_rate(params, window: float) -> dict:
     with python_kernels():
         start = time.perf_counter()
         sol = solve_ivp(fun, (0.0, window), model.y0, method="RK45", rtol=s.rtol, atol=model.atol,
-                        max_step=s.max_step, first_step=s.initial_step)
+                        max_step=s.step_limit(params.effects.flexible_frame),
+                        first_step=min(s.initial_step, s.step_limit(params.effects.flexible_frame)))
         wall = time.perf_counter() - start
     return {"window_s": window, "wall_time_s": wall, "steps": int(sol.t.size - 1), "rhs_evaluations": calls[0],
             "status": int(sol.status), "seconds_per_simulated_second": wall / window}

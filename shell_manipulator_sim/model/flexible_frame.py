@@ -34,13 +34,15 @@ Model-reference §3, §7.1, §9.3 ("Better"). Design decisions and why:
   rigid-elastic inertia coupling. The mass matrix is therefore block diagonal (4 x 4 rigid, identity) plus
   the rank-3 cylinder term, which model/system.py inverts by Woodbury in ~6 n operations instead of a
   dense (4 + n)^3 / 6 Cholesky: this is what keeps the flexible frame fast.
-* **Modes too fast for the step are dropped**: those with a period below 8 maximum steps
-  (omega * solver.max_step > MODE_STEP_LIMIT = 2 pi / 8; 1.25 kHz at max_step = 1e-4 s). With the default
-  10 fixed-interface modes these are the two local modes of the static attachment vectors at B (1.37 and
-  2.71 kHz: B along the beam axis and across it with hub 1 turning); they carry < 0.2 % of the static
-  compliance at B and the hubs (a test checks it), the explicit step could resolve them only near its
-  stability limit (they cost 11 % more steps and 2 more coordinates), and nothing observed lives there.
-  The dropped frequencies are in `ReducedFrame.dropped_hz` (and `Model.info`).
+* **Modes too fast for the step are dropped**: those with a period below 4 maximum steps of the flexible frame
+  (omega * solver.flexible_max_step > MODE_STEP_LIMIT = pi / 2; 1.25 kHz at flexible_max_step = 2e-4 s; at the
+  limit one Fehlberg step of a mode with 1.5 % damping still decays, |R| = 0.995; above omega h ~ 1.9 it would
+  grow and only the error control would keep the step small). With the default 10 fixed-interface modes these are
+  the local modes of the static attachment vectors at B (1.37 and 2.71 kHz: B along the beam axis and across it
+  with hub 1 turning); they carry < 0.2 % of the static compliance at B and the hubs (a test checks it), the
+  explicit step could resolve them only near its stability limit (they cost 11 % more steps and 2 more
+  coordinates), and nothing observed lives there. The dropped frequencies are in `ReducedFrame.dropped_hz` (and
+  `Model.info`).
 
 Kinematics of a material point with frame-local position s and modal displacement rows U (3 x n):
 u = A(theta) (s + U eta) (A the rotation about Z), r = R + u. Its Jacobian: [I3, e_z x u, A U]. Kinetic
@@ -87,7 +89,7 @@ from .beam import element_shape_functions, rod_element_matrices, shear_parameter
 
 N_RIGID = 4                      # X, Y, Z, theta (the hub tilts are modal: see the note)
 RIGID_NAMES = ("X", "Y", "Z", "theta")
-MODE_STEP_LIMIT = 2.0 * math.pi / 8.0   # drop modes with a period below 8 max steps (see the note)
+MODE_STEP_LIMIT = 2.0 * math.pi / 4.0   # drop modes with a period below 4 max steps (see the note)
 N_ATTACHMENT = 2                 # static modes for forces at B along frame x and y
 N_BODY_FORCE = 2                 # static modes for uniform body forces along frame x and y
 REFERENCE_COMPONENTS = (0, 1, 2, 5)   # hub 1 held in the Craig-Bampton reduction: ux, uy, uz, rz
@@ -642,7 +644,7 @@ def _reduce(params) -> ReducedFrame:
     m_red = basis.T @ fe.mass @ basis
     w2, x = eigh(0.5 * (k_red + k_red.T), 0.5 * (m_red + m_red.T))
     omega = np.sqrt(np.maximum(w2, 0.0))
-    keep = omega * params.solver.max_step <= MODE_STEP_LIMIT
+    keep = omega * params.solver.step_limit(flexible_frame=True) <= MODE_STEP_LIMIT
     dropped = tuple(float(w / (2 * np.pi)) for w in omega[~keep])
     dropped_shapes = basis @ x[:, ~keep]
     dropped_omega = omega[~keep]
@@ -717,7 +719,7 @@ def _reduce(params) -> ReducedFrame:
 def _cache_key(params) -> str:
     return repr((params.structure, params.hydraulics.rod_attachment, params.hydraulics.support_position,
                  params.motion.initial_angle, params.effects.shell_load, params.effects.dynamic_stiffening,
-                 params.solver.max_step, params.environment.gravity, tilt_springs(params)))
+                 params.solver.flexible_max_step, params.environment.gravity, tilt_springs(params)))
 
 
 _REDUCED: dict = {}

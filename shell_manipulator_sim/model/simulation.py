@@ -159,9 +159,13 @@ class Simulator:
         from ..solver import rkf45
 
         s = self.model.params.solver
+        flexible = self.model.info["frame"] == "flexible"
+        max_step = s.step_limit(flexible)
+        if flexible and not max_step > s.min_step:      # (the rigid pair is checked when the parameters load)
+            raise ConfigError("parameters", "solver.flexible_max_step", f"must be > solver.min_step, got {max_step}")
         self.integrator = rkf45.Integrator(
-            self.model.P, self.model.y0, self.model.atol, s.rtol, max_step=s.max_step, min_step=s.min_step,
-            initial_step=s.initial_step, output_rate=self.output_rate, state_names=self.model.names,
+            self.model.P, self.model.y0, self.model.atol, s.rtol, max_step=max_step, min_step=s.min_step,
+            initial_step=min(s.initial_step, max_step), output_rate=self.output_rate, state_names=self.model.names,
             workspace=sy.make_workspace(self.model.n_q), blocks=self.model.blocks, penetration_limit=s.penetration_limit,
             impact_velocity_floor=self.model.params.joints.impact_velocity_floor, tableau=self._tableau)
         self._wall = 0.0

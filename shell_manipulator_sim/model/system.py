@@ -860,11 +860,12 @@ def build_model(params, initial_pressures: tuple[float, float] | None = None,
             "holding_pressures": tuple(float(v) for v in initial_pressures),
             "frame": "flexible" if reduced is not None else "rigid"}
     if reduced is not None:
-        # a modal coordinate's tolerance: the value that moves an attachment point or the tip by atol
+        # a modal coordinate's tolerance: the value that moves an attachment point or the tip by atol; the rates'
+        # own (looser) one: the rate of the 21 Hz mode during the axial-stop rattling bounded most rejected steps
         reach = np.max(np.abs(np.vstack([reduced.point_rows[p] for p in ff.POINT_ORDER])), axis=0)
         reach = np.maximum(reach, 1e-12)
         atol[ff.N_RIGID:nb] = s.atol_position / reach
-        atol[nq + ff.N_RIGID:nq + nb] = s.atol_velocity / reach
+        atol[nq + ff.N_RIGID:nq + nb] = s.atol_modal_velocity / reach
         info.update(reduced.info)
     return Model(params, P, bv, jp, hv, rv, fp, y0, atol, names, nb, bool(pressure_driven), float(force),
                  float(pin_length), info)
