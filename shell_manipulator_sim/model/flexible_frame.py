@@ -37,9 +37,9 @@ Model-reference §3, §7.1, §9.3 ("Better"). Design decisions and why:
 * **Modes too fast for the step are dropped**: those with a period below 4 maximum steps of the flexible frame
   (omega * solver.flexible_max_step > MODE_STEP_LIMIT = pi / 2; 1.25 kHz at flexible_max_step = 2e-4 s; at the
   limit one Fehlberg step of a mode with 1.5 % damping still decays, |R| = 0.995; above omega h ~ 1.9 it would
-  grow and only the error control would keep the step small). With the default 10 fixed-interface modes these are
-  the local modes of the static attachment vectors at B (1.37 and 2.71 kHz: B along the beam axis and across it
-  with hub 1 turning); they carry < 0.2 % of the static compliance at B and the hubs (a test checks it), the
+  grow and only the error control would keep the step small). With the default parameters three modes go, at
+  1.47, 1.57 and 3.00 kHz (with locked hub tilts the dropped ones were local modes of the static attachment
+  vectors at B: B along the beam axis and across it with hub 1 turning); they carry < 0.2 % of the static compliance at B and the hubs (a test checks it), the
   explicit step could resolve them only near its stability limit (they cost 11 % more steps and 2 more
   coordinates), and nothing observed lives there. The dropped frequencies are in `ReducedFrame.dropped_hz` (and
   `Model.info`).
