@@ -477,17 +477,18 @@ def read_signals_fast(path: str | Path, namespace: str, signals: Iterable[str] |
     return out
 
 
-def read_input_signals(path: str | Path, namespace: str, signals: Iterable[str], catalog: TopicCatalog | None = None,
-                       strictly_increasing: bool = False) -> dict[str, Series]:
-    """The signals a computation is driven by (identification data, measured pressures): `read_signals_fast`
-    with every signal required, and bad samples an error instead of dropped or passed on: NaN in a scalar
-    field, +-inf, stamps going back (or repeating, with `strictly_increasing`). The DataError names the bag,
-    the topic, the signal and the time. (NaN in a sequence element is io.bags' "not recorded": dropped.)"""
+def read_input_signals(path: str | Path, namespace: str, signals: Iterable[str] | None,
+                       catalog: TopicCatalog | None = None, strictly_increasing: bool = False,
+                       required: bool = True) -> dict[str, Series]:
+    """The signals a computation is driven by (identification data, measured pressures, a refined session):
+    `read_signals_fast` (every signal required unless `required` is false), and bad samples an error instead of
+    dropped or passed on: NaN in a scalar field, +-inf, stamps going back (or repeating, with
+    `strictly_increasing`). The DataError names the bag, the topic, the signal and the time. (NaN in a sequence
+    element is io.bags' "not recorded": dropped.)"""
     path = Path(path)
-    signals = list(signals)
     nan_samples: dict = {}
-    series = read_signals_fast(path, namespace, signals, catalog=catalog, required=True, nan_samples=nan_samples)
-    for key in signals:
+    series = read_signals_fast(path, namespace, signals, catalog=catalog, required=required, nan_samples=nan_samples)
+    for key in series:
         if key in nan_samples:
             count, first = nan_samples[key]
             raise DataError(f"{path}: {series[key].topic}: signal {key} has {count} NaN sample{'s' if count > 1 else ''} "

@@ -103,17 +103,9 @@ def read_source(source, signals: Iterable[str] | None = None, required: bool = F
         if missing and required:
             raise DataError(f"{source.name}: records no {', '.join(missing)}")
         return {k: source.signals[k] for k in wanted if k in source.signals}
-    from ..io.fastread import check_input_series, read_signals_fast
+    from ..io.fastread import read_input_signals
 
-    nan_samples: dict = {}
-    series = read_signals_fast(source, "rig", signals, required=required, nan_samples=nan_samples)
-    for key, values in series.items():
-        if key in nan_samples:
-            count, first = nan_samples[key]
-            raise DataError(f"{source}: {values.topic}: signal {key} has {count} NaN sample{'s' if count > 1 else ''} "
-                            f"(first at t = {first:.6f} s)")
-        check_input_series(source, key, values)
-    return series
+    return read_input_signals(source, "rig", signals, required=required)
 
 
 def signals_in_bag(path) -> set[str]:
