@@ -297,6 +297,83 @@ topics:
       strain_beam2_sim: {field: vector.y, unit: "1", description: "simulation at the rig stamp"}
       strain_beam2_rig: {field: vector.z, unit: "1", description: "rig sample"}
 
+  # ---- comparison batches: every aligned sample of one alignment pass in one message --------------
+  # std_msgs/Float64MultiArray without a header: layout.dim = [sample (n rows), stamp_s,error,sim,rig
+  # (4 columns)], data row-major; stamp_s = the rig stamp in float64 seconds (the node's own time base).
+  # One message per signal per pass (about every flush_period): the per-sample topics above carry the same
+  # numbers at 2 kHz each, which costs a small machine a core; these keep up with 1x playback.
+  - key: hub_angle_error_batch
+    name: hub_angle_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: hub2
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
+  - key: hub_rate_error_batch
+    name: hub_rate_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: hub2
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
+  - key: piston_position_error_batch
+    name: piston_position_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: cylinder
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
+  - key: piston_velocity_error_batch
+    name: piston_velocity_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: cylinder
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
+  - key: pressure_rodless_error_batch
+    name: pressure_rodless_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: cylinder_chamber_a
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
+  - key: pressure_rod_error_batch
+    name: pressure_rod_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: cylinder_chamber_b
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
+  - key: strain_beam1_error_batch
+    name: strain_beam1_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: beam1_gauge
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
+  - key: strain_beam2_error_batch
+    name: strain_beam2_error_batch
+    namespaces: [comparison]
+    type: std_msgs/msg/Float64MultiArray
+    frame_id: beam2_gauge
+    rate_hz: {comparison: 250.0}
+    qos: sensor
+    signals: {}
+
   - key: statistics
     name: statistics
     namespaces: [comparison]

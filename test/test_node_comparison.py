@@ -33,6 +33,16 @@ def assert_same_statistics(node: dict, offline: dict, keys=STAT_KEYS) -> None:
             assert a == b, key
 
 
+def batch_rows(data: bytes) -> np.ndarray:
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    msg = deserialize_message(data, Float64MultiArray)
+    assert [(d.label, d.size) for d in msg.layout.dim] == [("sample", len(msg.data) // 4),
+                                                           ("stamp_s,error,sim,rig", 4)]
+    return np.asarray(msg.data).reshape(-1, 4)
+
+
 def test_player_to_comparison_equals_offline_compare(ros, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from std_srvs.srv import Trigger
@@ -49,6 +59,7 @@ def test_player_to_comparison_equals_offline_compare(ros, tmp_path):
     error_spec = CATALOG.topic("comparison", "hub_angle_error")
     stats_spec = CATALOG.topic("comparison", "statistics")
     errors = RawSink(observer, error_spec)
+    batches = RawSink(observer, CATALOG.topic("comparison", "hub_angle_error_batch"))
     statistics = []
     stats_sub = observer.create_subscription(DiagnosticArray, stats_spec.name, statistics.append, 100)
     client = observer.create_client(Trigger, "/comparison/write_report")
@@ -63,6 +74,7 @@ def test_player_to_comparison_equals_offline_compare(ros, tmp_path):
             player.close()
         # a burst the observer's transport could not take right away is resent on the next heartbeat
         assert ros.spin_until(lambda: len(errors) >= len(pair), 20.0), (len(errors), len(pair))
+        assert ros.spin_until(lambda: sum(len(batch_rows(d)) for d in batches.data) >= len(pair), 10.0)
         assert client.wait_for_service(timeout_sec=10.0)
         future = client.call_async(Trigger.Request())
         assert ros.spin_until(future.done, 10.0)
@@ -91,6 +103,10 @@ def test_player_to_comparison_equals_offline_compare(ros, tmp_path):
     values = np.array([struct.unpack_from("<3d", raw, len(raw) - 24) for raw in errors.data])
     np.testing.assert_array_equal(errors.stamps_ns(), np.rint(pair.t * 1e9).astype(np.int64))
     np.testing.assert_array_equal(values, np.column_stack([pair.error, pair.sim, pair.rig]))
+    # the same series in batches, one message per alignment pass: rows stamp_s, error, sim, rig
+    rows = np.concatenate([batch_rows(d) for d in batches.data])
+    np.testing.assert_array_equal(rows, np.column_stack([pair.t, pair.error, pair.sim, pair.rig]))
+    assert 1 < len(batches) < len(pair) / 2, len(batches)          # passes batch several samples
     # statistics on sim time (the player's /clock): stamps in bag time, one status per signal
     assert statistics, node_proc.output
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in statistics]
@@ -118,7 +134,7 @@ def make_node(ros, **params):
 
 def feed(node, bag, flush_every=None, rng=None):
     """The bag's messages into the node's subscription callbacks, in bag order, flushing at random points."""
-    callbacks = {s.topic_name: s.callback for s in node.subscriptions}
+    callbacks = {s.topic_name: s.callback for s in node.raw_inputs}
     topics = [name for name in callbacks if name in {t.name for t in CATALOG.topics()}]
     messages = sorted((log, name, raw) for name in topics for log, raw in bag_messages(bag, name))
     node.flush_period = 1e9          # no flushes from the data path: this test decides when
@@ -244,3 +260,23 @@ def test_raw_decoder_matches_the_message_fields():
     msg = deserialize_message(encoder.encode(12_000_000_001, -1.0, 2.0, 3.0), message_class(out.msg_type))
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 1)
     assert (msg.vector.x, msg.vector.y, msg.vector.z) == (-1.0, 2.0, 3.0) and msg.header.frame_id == out.frame_id
+
+
+def test_batch_encoder_gives_the_multiarray_rclpy_and_rosbags_read():
+    """Rows of a batch message, as rclpy and rosbags deserialise them, for 0, 1 and an odd number of rows (the
+    float64 data must be 8-aligned whatever the label lengths)."""
+    from shell_manipulator_sim.io.bags import typestore
+    from shell_manipulator_sim.nodes._common import SampleBatchEncoder
+
+    rng = np.random.default_rng(3)
+    for columns in (("stamp_s", "error", "sim", "rig"), ("t", "value")):
+        encoder = SampleBatchEncoder(columns)
+        for rows in (0, 1, 7):
+            table = rng.standard_normal((rows, len(columns)))
+            raw = encoder.encode(*table.T)
+            if columns[0] == "stamp_s":
+                np.testing.assert_array_equal(batch_rows(raw), table)
+            msg = typestore().deserialize_cdr(raw, "std_msgs/msg/Float64MultiArray")
+            assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [
+                ("sample", rows, rows * len(columns)), (",".join(columns), len(columns), len(columns))]
+            np.testing.assert_array_equal(np.asarray(msg.data).reshape(rows, len(columns)), table)

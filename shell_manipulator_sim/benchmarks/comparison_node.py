@@ -1,15 +1,21 @@
 """The live comparison node at 1x playback of a session with 2 kHz rig sensors on 6 channels (plus the 1 kHz
-simulation of the same 6 signals): 18k messages/s into the node, 12k error messages/s out of it.
+simulation of the same 6 signals): 18k messages/s into the node.
+
+Two runs, one per kind of error output the bench subscribes to: "batch" (the node's `_error_batch` topics, one
+message per signal per alignment pass: the target's configuration) and "sample" (the per-sample `_error`
+topics, 12k messages/s out of the node; printed for comparison: on 2 cores this one saturates the machine).
 
 The session is a bag written here; it is played (from memory) by the bag_player's own timing loop
-(nodes.bag_player.Playback) in this process, which notes the send time of every rig message; a raw subscriber in this process (in a second
-thread) notes when the error message with the same stamp comes back. The node
-runs in its own process as `python -m shell_manipulator_sim.nodes.comparison`. Printed: messages/s, dropped
-messages (sent vs processed by the node, from its report) and the latency percentiles rig message -> error
-message. Target: 0 dropped, p99 <= 10 ms.
+(nodes.bag_player.Playback) in this process, which notes the system time each rig message was sent; one
+polling thread here takes the error messages with their middleware timestamps (when the node published each,
+when it arrived). The node runs in its own process as `python -m shell_manipulator_sim.nodes.comparison`.
+Printed: messages/s, dropped messages (sent vs processed by the node, from its report) and the latency
+percentiles rig message sent -> error published, over every error of every channel. Target: 0 dropped,
+p99 <= 10 ms.
 """
 from __future__ import annotations
 
+import gc
 import json
 import os
 import shutil
@@ -28,7 +34,7 @@ RIG_RATE, SIM_RATE = 2000.0, 1000.0
 TOLERANCE = 3e-3
 SKIP_BEFORE = 0.2
 DOMAIN_ENV = "SHELL_MANIPULATOR_SIM_BENCH_DOMAIN"
-STAMPED_CHANNEL = "hub_angle"     # the channel whose error messages carry the middleware's timestamps here
+OUTPUTS = ("batch", "sample")     # the node's _error_batch topics (one message per pass), its per-sample topics
 
 
 def _signal(key: str, t: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndarray:
@@ -76,11 +82,31 @@ def _thread_cpu(pid: int) -> dict[str, float]:
     return out
 
 
-def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None) -> dict:
-    """`rate`: playback speed (1 = the target); `node_params`: extra comparison-node parameters (tuning runs)."""
+def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None,
+        outputs: tuple[str, ...] = OUTPUTS) -> dict:
+    """Both kinds of error output, one playback each. `rate`: playback speed (1 = the target);
+    `node_params`: extra comparison-node parameters (tuning runs)."""
+    results = {output: measure(5.0 if quick else 20.0, rate, node_params, output) for output in outputs}
+    batch = results.get("batch")
+    if batch is not None:
+        ok = batch["dropped_messages"] == 0 and batch["publish_latency_ms_p99"] <= 10.0
+        print(f"target (batch output, rate {rate:g}): 0 dropped and p99 <= 10 ms -> "
+              f"{'met' if ok else 'NOT met'} (dropped {batch['dropped_messages']}, p99 "
+              f"{batch['publish_latency_ms_p99']:.2f} ms)", flush=True)
+    return results
+
+
+def _batch_rows(data: bytes) -> np.ndarray:
+    """The (n, 4) rows of a raw _error_batch message as the node writes it (nodes._common.SampleBatchEncoder):
+    n = dim[0].size, at byte 20 after the "sample" label; the data are the trailing 4n float64."""
+    rows = struct.unpack_from("<I", data, 20)[0]
+    return np.frombuffer(data, "<f8", rows * 4, len(data) - rows * 32).reshape(rows, 4)
+
+
+def measure(duration: float, rate: float, node_params: dict | None, output: str) -> dict:
+    """One playback of a `duration` s session; the bench subscribes to the `output` ("batch" or "sample")
+    error topics of every channel."""
     import rclpy
-    import rclpy.executors
-    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from .. import testing
@@ -89,7 +115,6 @@ def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None)
     from ..nodes.bag_player import Playback, iter_plan, plan_playback
     from ..topics import load_topics
 
-    duration = 5.0 if quick else 20.0
     testing.enter_private_network()      # as root: nothing here can reach beyond loopback
     domain = int(os.environ.get(DOMAIN_ENV, "88"))
     testing.apply_ros_environment(domain)
@@ -121,69 +146,67 @@ def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None)
             publishers.append(bench.create_publisher(message_class(topic.msg_type), topic.name, spec.qos.to_rclpy()))
             if spec.namespace == "rig":
                 rig_index[i] = next(s for s in spec.signals)
-        received: dict[str, list[tuple[int, float]]] = {s: [] for _, s in CHANNELS}
-        stamped: list[tuple[int, int, int]] = []       # (stamp ns, source ns, received ns) of STAMPED_CHANNEL
+        # the error messages are taken straight from the subscriptions' queues by one polling thread (no
+        # executor: this process also plays the session, and each callback dispatch would cost it CPU),
+        # with the middleware's timestamps: when the node published each and when it reached this process
+        received: dict[str, list[tuple[int, int, int]]] = {s: [] for _, s in CHANNELS}   # (stamp, source, received) ns
         subs = []
         for _, signal in CHANNELS:
-            out = catalog.signal("comparison", f"{signal}_error")[0]
-            sink = received[signal]
-
-            def on_error(data: bytes, sink=sink) -> None:
-                sec, nanosec = struct.unpack_from("<iI", data, 4)
-                sink.append((sec * 1_000_000_000 + nanosec, time.monotonic()))
-
-            subs.append(bench.create_subscription(message_class(out.msg_type), out.name, on_error,
-                                                  out.qos.to_rclpy(), raw=True))
-
-        # the middleware's own timestamps (system clock) of one channel's error messages: when the node published
-        # each and when it reached this process, whatever this busy Python process does later. A second node on
-        # the plain executor: Jazzy's EventsExecutor cannot hand a callback the message info (SystemError).
-        stamping = rclpy.create_node("comparison_bench_stamps", context=context)
-        out = catalog.signal("comparison", f"{STAMPED_CHANNEL}_error")[0]
-
-        def on_stamped(data: bytes, info: dict) -> None:
-            sec, nanosec = struct.unpack_from("<iI", data, 4)
-            stamped.append((sec * 1_000_000_000 + nanosec, info["source_timestamp"], info["received_timestamp"]))
-
-        subs.append(stamping.create_subscription(message_class(out.msg_type), out.name, on_stamped,
-                                                 out.qos.to_rclpy(), raw=True))
-        executor = EventsExecutor(context=context)
-        executor.add_node(bench)
-        stamp_executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        stamp_executor.add_node(stamping)
+            key = f"{signal}_error_batch" if output == "batch" else f"{signal}_error"
+            out = catalog.topic("comparison", key)
+            subs.append((bench.create_subscription(message_class(out.msg_type), out.name, lambda _: None,
+                                                   out.qos.to_rclpy(), raw=True), received[signal]))
         stop_spin = threading.Event()
+        message_counts = [[0] for _ in subs]
 
-        def spin(executor) -> None:
+        def poll() -> None:
+            takers = [(sub.handle.take_message, sub.msg_type, sink, count)
+                      for (sub, sink), count in zip(subs, message_counts)]
             while not stop_spin.is_set() and context.ok():
-                executor.spin_once(timeout_sec=0.05)
+                time.sleep(0.005)      # the latencies come from the middleware's stamps, not from this loop
+                for take, msg_type, sink, count in takers:
+                    while (item := take(msg_type, True)) is not None:
+                        data, info = item
+                        count[0] += 1
+                        source, arrived = info["source_timestamp"], info["received_timestamp"]
+                        if output == "batch":
+                            rows = _batch_rows(data)
+                            sink.extend((ns, source, arrived) for ns in np.rint(rows[:, 0] * 1e9).astype(np.int64).tolist())
+                        else:
+                            sec, nanosec = struct.unpack_from("<iI", data, 4)
+                            sink.append((sec * 1_000_000_000 + nanosec, source, arrived))
 
-        stamp_spinner = threading.Thread(target=spin, args=(stamp_executor,), daemon=True)
-        stamp_spinner.start()
-        spinner = threading.Thread(target=spin, args=(executor,), daemon=True)
-        spinner.start()
+        poller = threading.Thread(target=poll, daemon=True)
+        poller.start()
         deadline = time.monotonic() + 30.0
         while time.monotonic() < deadline and not (all(p.get_subscription_count() >= 1 for p in publishers)
-                                                   and all(s.get_publisher_count() >= 1 for s in subs)):
+                                                   and all(s.get_publisher_count() >= 1 for s, _ in subs)):
             time.sleep(0.01)
         if not all(p.get_subscription_count() >= 1 for p in publishers):
             raise RuntimeError(f"the comparison node did not subscribe within 30 s:\n{node.output}")
 
-        sent: dict[str, dict[int, tuple[float, int]]] = {s: {} for _, s in CHANNELS}
+        sent: dict[str, dict[int, int]] = {s: {} for _, s in CHANNELS}     # rig stamp -> system time sent [ns]
         sent_counts = {t.name: 0 for t in plan.topics}
+        raw_publishers = [p.handle for p in publishers]
 
         def publish(index: int, data: bytes) -> None:
-            publishers[index].publish(data)
+            raw_publishers[index].publish_raw(data)
             signal = rig_index.get(index)
             if signal is not None:
                 sec, nanosec = struct.unpack_from("<iI", data, 4)
-                sent[signal][sec * 1_000_000_000 + nanosec] = (time.monotonic(), time.time_ns())
+                sent[signal][sec * 1_000_000_000 + nanosec] = time.time_ns()
             sent_counts[plan.topics[index].name] += 1
 
         # from memory: reading the bag while playing would take CPU from the node on a small machine
         in_memory = list(iter_plan(plan, plan.start_ns))
         playback = Playback(plan, publish, rate=rate, source=lambda p, start: iter(in_memory))
         cpu_before, own_before = _thread_cpu(node.pid), _thread_cpu(os.getpid())
-        summary = playback.run()
+        gc.collect()
+        gc.disable()     # a full collection over the growing sent/received tables would stall the player
+        try:
+            summary = playback.run()
+        finally:
+            gc.enable()
         cpu_after, own_after = _thread_cpu(node.pid), _thread_cpu(os.getpid())
         total_sent = sum(sent_counts.values())
         for pub in publishers:
@@ -194,67 +217,59 @@ def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None)
             time.sleep(0.02)
         node.stop()
         stop_spin.set()
-        spinner.join(timeout=2.0)
-        stamp_spinner.join(timeout=2.0)
+        poller.join(timeout=2.0)
         if not report_path.is_file():
             raise RuntimeError(f"the comparison node wrote no report:\n{node.output}")
         report = json.loads(report_path.read_text())
 
-        latencies = []
+        published, delivered = [], []
         for signal, items in received.items():
             table = sent[signal]
-            latencies.extend(t_recv - table[ns][0] for ns, t_recv in items if ns in table)
-        table = sent[STAMPED_CHANNEL]
-        published = [(source_ns - table[ns][1]) * 1e-9 for ns, source_ns, _ in stamped if ns in table]
-        delivered = [(received_ns - table[ns][1]) * 1e-9 for ns, _, received_ns in stamped if ns in table]
-        lat = np.array(latencies) * 1e3
-        pub = np.array(published) * 1e3
-        dlv = np.array(delivered) * 1e3
+            for ns, source_ns, received_ns in items:
+                if ns in table:
+                    published.append(source_ns - table[ns])
+                    delivered.append(received_ns - table[ns])
+        pub = np.array(published) * 1e-6
+        dlv = np.array(delivered) * 1e-6
 
         def pct(a, q):
             return float(np.percentile(a, q)) if a.size else float("nan")
         processed = sum(report["messages"].values())
-        dropped_in = total_sent - processed
         rig_processed = {k: report["signals"].get(k, {}).get("rig_samples", 0) for _, k in CHANNELS}
         rig_sent = {k: len(v) for k, v in sent.items()}
         errors_out = {k: report["signals"].get(k, {}).get("count", 0) for _, k in CHANNELS}
-        errors_received = {k: len(v) for k, v in received.items()}
+        errors_received = sum(len(v) for v in received.values())
         result = {
+            "output": output, "rate": rate,
             "duration_s": duration, "messages_sent": total_sent, "send_rate_msg_s": total_sent / summary.wall_s,
-            "playback_wall_s": summary.wall_s, "messages_processed": processed, "dropped_messages": dropped_in,
+            "playback_wall_s": summary.wall_s, "messages_processed": processed,
+            "dropped_messages": total_sent - processed,
             "rig_dropped": sum(rig_sent[k] - rig_processed[k] for k in rig_sent),
             "errors_expected": want, "errors_published": sum(errors_out.values()),
-            "errors_received": sum(errors_received.values()),
-            # the target's measure: rig message published -> error message published (middleware stamps)
-            "publish_latency_ms_p50": pct(pub, 50), "publish_latency_ms_p99": pct(pub, 99),
-            "publish_latency_ms_max": float(pub.max()) if pub.size else float("nan"),
+            "errors_received": errors_received, "error_messages_received": sum(count[0] for count in message_counts),
+            # the target's measure: rig message published -> error published (middleware stamps, every channel)
+            "publish_latency_ms_p50": pct(pub, 50), "publish_latency_ms_p90": pct(pub, 90),
+            "publish_latency_ms_p99": pct(pub, 99), "publish_latency_ms_max": float(pub.max()) if pub.size else float("nan"),
             "delivery_latency_ms_p50": pct(dlv, 50), "delivery_latency_ms_p99": pct(dlv, 99),
-            "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else float("nan"),
-            "latency_ms_p90": float(np.percentile(lat, 90)) if lat.size else float("nan"),
-            "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else float("nan"),
-            "stamped_errors_received": len(stamped),
-            "latency_ms_max": float(lat.max()) if lat.size else float("nan"),
             "player_lateness_ms_p99": summary.late_percentile(99) * 1e3,
             "node_latency_ms_p50": report.get("latency_ms", {}).get("p50"),
             "node_latency_ms_p99": report.get("latency_ms", {}).get("p99"),
             "node_latency_ms_max": report.get("latency_ms", {}).get("max"),
             "cpu_count": os.cpu_count(), "load_average_1min": os.getloadavg()[0],
         }
-        print(f"sent {total_sent} messages in {summary.wall_s:.2f} s ({result['send_rate_msg_s']:.0f} msg/s in, "
-              f"{result['errors_received'] / summary.wall_s:.0f} error msg/s back)")
-        print(f"processed by the node: {processed} -> dropped {dropped_in} (rig samples dropped "
+        wall = summary.wall_s
+        print(f"[{output} output, rate {rate:g}] sent {total_sent} messages in {wall:.2f} s "
+              f"({result['send_rate_msg_s']:.0f} msg/s in, {result['error_messages_received'] / wall:.0f} error "
+              f"messages/s back carrying {errors_received / wall:.0f} errors/s)")
+        print(f"processed by the node: {processed} -> dropped {result['dropped_messages']} (rig samples dropped "
               f"{result['rig_dropped']}); errors expected {want}, published {result['errors_published']}, "
-              f"received {result['errors_received']}")
-        print(f"latency rig message published -> error message published: p50 {result['publish_latency_ms_p50']:.2f} "
-              f"ms, p99 {result['publish_latency_ms_p99']:.2f} ms, max {result['publish_latency_ms_max']:.2f} ms "
-              f"({STAMPED_CHANNEL}, {len(stamped)} errors) "
-              f"(target p99 <= 10 ms); -> error delivered to this process: p50 "
-              f"{result['delivery_latency_ms_p50']:.2f} ms, p99 {result['delivery_latency_ms_p99']:.2f} ms")
-        print(f"latency rig message -> error message handled by this process's Python thread: p50 {result['latency_ms_p50']:.2f} ms, p90 "
-              f"{result['latency_ms_p90']:.2f} ms, p99 {result['latency_ms_p99']:.2f} ms, max "
-              f"{result['latency_ms_max']:.2f} ms (player lateness p99 "
-              f"{result['player_lateness_ms_p99']:.2f} ms; load average {result['load_average_1min']:.2f} on "
-              f"{result['cpu_count']} cores)", flush=True)
+              f"received {errors_received}")
+        print(f"latency rig message published -> error published: p50 {result['publish_latency_ms_p50']:.2f} ms, "
+              f"p90 {result['publish_latency_ms_p90']:.2f} ms, p99 {result['publish_latency_ms_p99']:.2f} ms, "
+              f"max {result['publish_latency_ms_max']:.2f} ms (target p99 <= 10 ms); -> error delivered to this "
+              f"process: p50 {result['delivery_latency_ms_p50']:.2f} ms, p99 {result['delivery_latency_ms_p99']:.2f} "
+              f"ms (player lateness p99 {result['player_lateness_ms_p99']:.2f} ms; load average "
+              f"{result['load_average_1min']:.2f} on {result['cpu_count']} cores)", flush=True)
         print(f"inside the node (rig message received -> error published): p50 {result['node_latency_ms_p50']:.2f} ms, "
               f"p99 {result['node_latency_ms_p99']:.2f} ms, max {result['node_latency_ms_max']:.2f} ms", flush=True)
         short = {name: sent_counts[name] - report["messages"].get(name, 0) for name in sent_counts
@@ -262,22 +277,16 @@ def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None)
         if short:
             print("messages not processed by the node, per topic: "
                   + ", ".join(f"{name} {count}" for name, count in short.items()), flush=True)
-        for signal, items in received.items():
-            if items and signal in report["signals"]:
-                first_ns = min(item[0] for item in items)
-                print(f"  {signal}: first error at {first_ns * 1e-9:.4f} s, node t_start "
-                      f"{report['signals'][signal]['t_start']:.4f} s", flush=True)
         busy = {name: cpu_after.get(name, 0.0) - cpu_before.get(name, 0.0) for name in cpu_after}
         result["node_cpu_s"] = sum(busy.values())
-        result["node_cpu_fraction"] = result["node_cpu_s"] / summary.wall_s
+        result["node_cpu_fraction"] = result["node_cpu_s"] / wall
         top = sorted(busy.items(), key=lambda kv: -kv[1])[:4]
         own = {name: own_after.get(name, 0.0) - own_before.get(name, 0.0) for name in own_after}
         result["bench_cpu_s"] = sum(own.values())
         own_top = sorted(own.items(), key=lambda kv: -kv[1])[:4]
-        print(f"node CPU during playback: {result['node_cpu_s']:.2f} s in {summary.wall_s:.2f} s "
+        print(f"node CPU during playback: {result['node_cpu_s']:.2f} s in {wall:.2f} s "
               f"({', '.join(f'{n} {v:.2f} s' for n, v in top)}); this process (player + receiver): "
               f"{result['bench_cpu_s']:.2f} s ({', '.join(f'{n} {v:.2f} s' for n, v in own_top)})", flush=True)
-        executor.shutdown(timeout_sec=1.0)
         bench.destroy_node()
         plan.close()
         return result

@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import numpy as np
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -173,6 +174,46 @@ class RawEncoder:
         return bytes(buf)
 
 
+class SampleBatchEncoder:
+    """CDR bytes of a std_msgs/Float64MultiArray holding rows of equal-length columns: layout.dim =
+    [("sample", rows, rows * columns), (columns label, columns, columns)], data_offset 0, data row-major.
+
+    Written directly (little-endian CDR) because building a message object costs more than the numbers."""
+
+    ROW_LABEL = "sample"
+
+    def __init__(self, columns: Sequence[str]):
+        self.columns = tuple(columns)
+        self._label = ",".join(self.columns).encode()
+
+    @staticmethod
+    def _string(buf: bytearray, text: bytes) -> None:
+        while (len(buf) - 4) % 4:       # CDR aligns from the end of the 4-byte encapsulation header
+            buf.append(0)
+        buf += _U32.pack(len(text) + 1) + text + b"\0"
+
+    def encode(self, *columns: np.ndarray) -> bytes:
+        """One message from `columns` (1-D arrays of one length, in the order given to the constructor)."""
+        if len(columns) != len(self.columns):
+            raise ValueError(f"{len(columns)} columns given, {len(self.columns)} declared")
+        rows, width = len(columns[0]), len(columns)
+        buf = bytearray(b"\x00\x01\x00\x00")
+        buf += _U32.pack(2)
+        for label, size, stride in ((self.ROW_LABEL.encode(), rows, rows * width), (self._label, width, width)):
+            self._string(buf, label)
+            while (len(buf) - 4) % 4:
+                buf.append(0)
+            buf += struct.pack("<II", size, stride)
+        buf += struct.pack("<II", 0, rows * width)          # data_offset, then the length of data
+        while rows and (len(buf) - 4) % 8:                  # the first float64 aligns (an empty array: no pad)
+            buf.append(0)
+        table = np.empty((rows, width), dtype="<f8")
+        for j, column in enumerate(columns):
+            table[:, j] = column
+        buf += table.tobytes()
+        return bytes(buf)
+
+
 # ----------------------------------------------------------------------------------------- parameters
 _ARRAY_TYPES = {str: Parameter.Type.STRING_ARRAY, float: Parameter.Type.DOUBLE_ARRAY,
                 int: Parameter.Type.INTEGER_ARRAY, bool: Parameter.Type.BOOL_ARRAY}
@@ -257,6 +298,15 @@ def wait_for_acks(node: Node, publishers: Sequence[Any], timeout: float) -> None
             return
 
 
+class RawInput:
+    """A raw subscription taken by its node (ManagedNode.take_pending), not by an executor."""
+
+    __slots__ = ("topic_name", "msg_type", "handle", "callback")
+
+    def __init__(self, topic_name: str, msg_type: type, handle: Any, callback: Callable[[bytes], None]):
+        self.topic_name, self.msg_type, self.handle, self.callback = topic_name, msg_type, handle, callback
+
+
 class ManagedNode(Node):
     """A Node that can end its own run: `finish(code)` (done, or failed with one logged error line)."""
 
@@ -266,6 +316,38 @@ class ManagedNode(Node):
         self.exit_code = EXIT_OK
         self.activity = 0   # bumped by callbacks: the drain loop stops when it no longer changes
         self.done = Future()   # completed by finish() or a stop signal: the spin loop returns
+        self.raw_inputs: list[RawInput] = []
+
+    def create_raw_input(self, msg_type: type, topic: str, qos, callback: Callable[[bytes], None]) -> "RawInput":
+        """A raw subscription that no executor sees: `take_pending` hands its messages to `callback`.
+
+        At kHz rates the executor's per-message work (a middleware listener event, a dispatch, a Python call
+        through the task machinery) costs more than the callback; taking straight from the reader's queue, a
+        batch at a time, does not (spin_batched calls take_pending every poll period)."""
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+
+        check_is_valid_msg_type(msg_type)
+        with self.handle:
+            handle = rclpy_implementation.Subscription(self.handle, msg_type, topic, qos.get_c_qos_profile())
+        source = RawInput(topic, msg_type, handle, callback)
+        self.raw_inputs.append(source)
+        return source
+
+    def take_pending(self) -> int:
+        """Hand every message waiting in the raw inputs' queues to their callbacks; returns how many."""
+        taken = 0
+        for source in self.raw_inputs:
+            take, msg_type, callback = source.handle.take_message, source.msg_type, source.callback
+            while (item := take(msg_type, True)) is not None:
+                callback(item[0])
+                taken += 1
+        return taken
+
+    def destroy_node(self) -> None:
+        for source in self.raw_inputs:
+            source.handle.destroy_when_not_in_use()
+        self.raw_inputs.clear()
+        super().destroy_node()
 
     def finish(self, code: int = EXIT_OK, error: str | None = None) -> None:
         if error and not self.finished:
@@ -322,6 +404,7 @@ def drain(executor, node: ManagedNode, idle: float = 0.1, limit: float = 3.0) ->
     deadline = time.monotonic() + limit
     last, quiet_since = node.activity, time.monotonic()
     while time.monotonic() < deadline:
+        node.take_pending()
         executor.spin_once(timeout_sec=0.02)
         if node.activity != last:
             last, quiet_since = node.activity, time.monotonic()
@@ -329,21 +412,31 @@ def drain(executor, node: ManagedNode, idle: float = 0.1, limit: float = 3.0) ->
             return
 
 
-def spin_batched(executor, node: ManagedNode, context, stop: StopRequest, period: float) -> None:
+def spin_batched(executor, node: ManagedNode, context, stop: StopRequest, period: float,
+                 executor_period: float = 0.004) -> None:
     """Take what arrived every `period` seconds, all at once, instead of waking for every message.
 
     At kHz message rates the per-event wake-ups (a futex wait and a context switch in this thread, for each
     message) cost more than the callbacks themselves; sleeping `period` between batches adds at most that to
-    the latency. A batch ends at the first dispatch that ran no data callback (`activity` unchanged): an
-    empty spin_once costs ~40 us, a queued event ~2 us (measured), so the batch loop stops as soon as it can."""
+    the latency. The node's raw inputs are taken every period; the executor (timers, services, and any
+    ordinary subscription) is served at most every `executor_period`, one batch of events each time, because
+    even an empty spin_once costs ~30 us (measured): a batch ends at the first dispatch that ran no data
+    callback (`activity` unchanged) or after one dispatch when the node has raw inputs only."""
     spin_once = executor.spin_once
     sleep = time.sleep
+    take_pending = node.take_pending
+    clock = time.monotonic
+    next_service = clock()
     while context.ok() and not stop.requested and not node.finished:
         sleep(period)
+        take_pending()
+        if clock() < next_service:
+            continue
+        next_service = clock() + executor_period
         while True:
             before = node.activity
             spin_once(timeout_sec=0.0)
-            if node.activity == before:
+            if node.activity == before or not node.subscriptions:
                 break
 
 

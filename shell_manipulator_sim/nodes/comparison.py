@@ -4,6 +4,9 @@ first `skip_before` s skipped), feeds the errors into the core's ErrorStatistics
 
 * per rig sample, on the signal's comparison topic (Vector3Stamped, stamp = rig stamp): x = sim - rig,
   y = simulation at the rig stamp, z = rig sample (fields as declared in msg_configs);
+* per alignment pass, on the signal's `_error_batch` topic (Float64MultiArray, rows stamp_s, error, sim, rig):
+  the same samples, one message per pass instead of one per sample (what keeps up with 2 kHz on 6 channels:
+  each message costs ~20 us of CPU on either side in Fast DDS, measured);
 * every `statistics_period` s, /comparison/statistics (DiagnosticArray): one status per signal with count,
   rmse, mae, max_abs, mean, std, lag_s (over the last `lag_window` s), drops and pending samples;
 * at shutdown, or when the `~/write_report` service (std_srvs/Trigger) is called, the report: JSON in the
@@ -26,16 +29,18 @@ Parameters
     report_window      s of aligned samples kept for the report's lag and CSV (statistics cover everything)
     statistics_period  s (default: the msg_configs rate of /comparison/statistics)
     flush_period       s between alignment passes over the samples received (batching keeps up with 2 kHz)
-    poll_period        s between batches of received messages (default 1 ms; 0 = wake for every message)
+    poll_period        s between batches of received messages (default 1 ms)
     publish_errors     publish the per-sample error topics
+    publish_batches    publish the per-pass batch topics
     report_path        JSON report file ("" = none)
     csv_path           CSV file ("" = none); csv_rate Hz (0 = the highest rig rate)
     type_check_period  s between checks that the publishers of the subscribed topics have the msg_configs type
 
-Speed: raw subscriptions decoded straight from the CDR bytes, raw error messages from a serialised template,
-alignment in batches (at most every `flush_period`, from the data path), lag scans one signal at a time,
-asynchronous publication (RMW_FASTRTPS_PUBLICATION_MODE, unless set), on the EventsExecutor taken in
-batches every `poll_period`, start-up objects frozen out of the garbage collector. The report
+Speed: raw subscriptions that no executor sees, taken by the node from the readers' queues every
+`poll_period` and decoded straight from the CDR bytes; raw error messages from a serialised template, one
+batch message per signal per alignment pass; alignment in batches (at most every `flush_period`, from the
+data path); lag scans one signal at a time; timers and the service on the EventsExecutor; start-up objects
+frozen out of the garbage collector. The report
 also gives the receive -> publish latency percentiles of the aligned samples (`latency_ms`).
 """
 from __future__ import annotations
@@ -58,11 +63,12 @@ from ..compare.report import (AUTO_TOLERANCE_FACTOR, DEFAULT_MAX_LAG, DEFAULT_SK
                               write_text_atomic)
 from ..errors import DataError, UserError
 from ..topics import SignalSpec, TopicCatalog, TopicSpec, load_topics
-from ._common import (EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, RawEncoder, declare, positive,
-                      required_message_class, run_node, status_value, steady_clock, wrong_publisher_types)
+from ._common import (EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, RawEncoder, SampleBatchEncoder,
+                      declare, positive, required_message_class, run_node, status_value, steady_clock, wrong_publisher_types)
 
 NODE_NAME = "comparison"
 AUTO_TOLERANCE_SAMPLES = 51          # sim samples whose median interval sets an "auto" tolerance
+BATCH_COLUMNS = ("stamp_s", "error", "sim", "rig")   # the columns of the _error_batch messages
 
 
 def comparable_signals(catalog: TopicCatalog) -> list[str]:
@@ -204,6 +210,7 @@ class Channel:
     lag_s: float = math.nan
     publisher: Any = None
     encoder: RawEncoder | None = None
+    batch_publisher: Any = None        # None: msg_configs has no batch topic for this signal
 
 
 class ComparisonNode(ManagedNode):
@@ -222,9 +229,9 @@ class ComparisonNode(ManagedNode):
         default_period = 1.0 / stats_spec.rate_hz if stats_spec.rate_hz > 0 else 1.0
         self.statistics_period = declare(self, "statistics_period", default_period, "s")
         self.flush_period = declare(self, "flush_period", 0.004, "s between alignment passes")
-        self.poll_period = declare(self, "poll_period", 0.001, "s between batches of received messages "
-                                   "(0: wake for every message)")
+        self.poll_period = declare(self, "poll_period", 0.001, "s between batches of received messages")
         self.publish_errors = bool(declare(self, "publish_errors", True, "publish the per-sample error topics"))
+        self.publish_batches = bool(declare(self, "publish_batches", True, "publish the per-pass batch topics"))
         self.report_path = str(declare(self, "report_path", "", "JSON report file"))
         self.csv_path = str(declare(self, "csv_path", "", "CSV file"))
         self.csv_rate = declare(self, "csv_rate", 0.0, "Hz; 0 = the highest rig rate")
@@ -240,7 +247,7 @@ class ComparisonNode(ManagedNode):
         for pname in ("max_lag", "lag_window", "report_window", "statistics_period", "flush_period"):
             setattr(self, pname, positive(self, pname, getattr(self, pname)))
         self.csv_rate = positive(self, "csv_rate", self.csv_rate, allow_zero=True)
-        self.poll_period = positive(self, "poll_period", self.poll_period, allow_zero=True)
+        self.poll_period = positive(self, "poll_period", self.poll_period)
         type_period = positive(self, "type_check_period", type_period)
         for pname, path in (("report_path", self.report_path), ("csv_path", self.csv_path)):
             if path and not Path(path).parent.is_dir():
@@ -272,9 +279,9 @@ class ComparisonNode(ManagedNode):
         _warm_up()          # before subscribing: publishers that see us may start right away
         self._subscribe()
         self._advertise(stats_spec)
-        # flushes and graph checks on the steady clock: with use_sim_time they must go on when /clock stops
+        # graph checks on the steady clock: with use_sim_time they must go on when /clock stops. Alignment
+        # passes need no timer: take_pending runs one when flush_period has passed, data or not
         steady = steady_clock()
-        self.create_timer(self.flush_period, self._flush, clock=steady)
         self.create_timer(self.statistics_period, self._publish_statistics)
         # one signal's lag per tick, so a lag scan never holds the executor for all signals at once
         self._lag_next = 0
@@ -309,9 +316,9 @@ class ComparisonNode(ManagedNode):
             cls = required_message_class(topic.msg_type, name)
             self.messages[name] = 0
             decoder = RawDecoder(topic.msg_type, [signal for _, signal in members], cls)
-            # raw: no message object per sample (the decoder reads stamp and values from the CDR bytes)
-            self.create_subscription(cls, name, self._callback_for(name, members, role, decoder),
-                                     topic.qos.to_rclpy(), raw=True)
+            # raw: no message object per sample (the decoder reads stamp and values from the CDR bytes); taken
+            # by the node itself every poll_period, not dispatched by the executor one message at a time
+            self.create_raw_input(cls, name, topic.qos.to_rclpy(), self._callback_for(name, members, role, decoder))
 
     def _callback_for(self, name: str, members: list[tuple[Channel, SignalSpec]], role: str, decoder: RawDecoder):
         counts = self.messages
@@ -340,10 +347,6 @@ class ComparisonNode(ManagedNode):
                     channel.sim_samples += 1
             counts[name] += 1
             self.activity += 1
-            # align in batches: at most every flush_period, from the data path itself (a timer event would
-            # queue behind the messages when the node is busy); the timer covers quiet periods
-            if is_rig and now >= self._next_flush:
-                self._flush()
 
         return callback
 
@@ -356,8 +359,23 @@ class ComparisonNode(ManagedNode):
             cls = required_message_class(c.out_topic.msg_type, c.out_topic.name)
             c.publisher = self.create_publisher(cls, c.out_topic.name, c.out_topic.qos.to_rclpy())
             c.encoder = RawEncoder(c.out_topic.msg_type, c.out_topic.frame_id, c.out_fields)
+            batch_key = f"{c.key}_error_batch"
+            if any(t.key == batch_key for t in self.catalog.topics("comparison")):
+                spec = self.catalog.topic("comparison", batch_key)
+                cls = required_message_class(spec.msg_type, spec.name)
+                c.batch_publisher = self.create_publisher(cls, spec.name, spec.qos.to_rclpy())
+        self.batch_encoder = SampleBatchEncoder(BATCH_COLUMNS)
 
     # -- the data path
+    def take_pending(self) -> int:
+        """Take the messages that arrived (see ManagedNode.take_pending), then align what they and earlier
+        ones bring if flush_period has passed since the last pass (a pass costs ~30 us per signal whatever
+        its length, measured: batching passes is what lets the node keep up)."""
+        taken = super().take_pending()
+        if time.monotonic() >= self._next_flush:
+            self._flush()
+        return taken
+
     def _flush(self) -> None:
         self._next_flush = time.monotonic() + self.flush_period
         for c in self.channels:
@@ -424,6 +442,9 @@ class ComparisonNode(ManagedNode):
             c.t_start = float(pair.t[0])
         c.t_end = float(pair.t[-1])
         stamps = pair.t.tolist()
+        batches = c.batch_publisher
+        if self.publish_batches and batches is not None and batches.get_subscription_count() > 0:
+            batches.publish(self.batch_encoder.encode(pair.t, pair.error, pair.sim, pair.rig))
         if self.publish_errors and c.publisher.get_subscription_count() > 0:   # nobody listening: no work
             publish, encode = c.publisher.publish, c.encoder.encode
             ns = np.rint(pair.t * 1e9).astype(np.int64).tolist()
@@ -519,6 +540,7 @@ class ComparisonNode(ManagedNode):
 
     def finish_alignment(self) -> None:
         """End of data: take what is buffered, then resolve every pending rig sample."""
+        self.take_pending()
         self._flush()
         for c in self.channels:
             if c.aligner is None and (c.sim_t or c.rig_t):
