@@ -847,20 +847,26 @@ def matvec(bv, offset, n, y, start, W, row):
     """W[row, :n] = M y[start:start + n] for the n x n matrix M stored row-major at bv[offset:].
 
     fastmath lets the dot products vectorise (the strict IEEE order of a reduction forbids it); safe here: pure
-    arithmetic on finite model data, no NaN tests inside (a NaN state is still caught by the integrator)."""
-    for i in range(n):
+    arithmetic on finite model data, no NaN tests inside (a NaN state is still caught by the integrator).
+    The indices into bv and y are unsigned: numba wraps a negative signed index around, a test per element
+    that blocks the vectorisation (1.6x slower)."""
+    o = numba.uint64(offset)
+    size = numba.uint64(n)
+    first = numba.uint64(start)
+    for i in range(size):
         s = 0.0
-        base = offset + i * n
-        for j in range(n):
-            s += bv[base + j] * y[start + j]
+        base = o + i * size
+        for j in range(size):
+            s += bv[base + j] * y[first + j]
         W[row, i] = s
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=True)
 def dot_row(W, row, y, start, n):
     s = 0.0
-    for i in range(n):
-        s += W[row, i] * y[start + i]
+    first = numba.uint64(start)
+    for i in range(numba.uint64(n)):
+        s += W[row, i] * y[first + i]
     return s
 
 
