@@ -932,15 +932,20 @@ def flex_forces(y, nq, bv, cache, gravity, W, row, row_md, row_gx, row_gy):
         eta_gx_eta = dot_row(W, row_gx, y, N_RIGID, n)
         eta_gy_eta = dot_row(W, row_gy, y, N_RIGID, n)
     centrifugal_power = 0.0            # (f_c + MD eta) . eta'
-    for i in range(n):
-        eta_i = y[N_RIGID + i]
-        rate_i = y[nq + N_RIGID + i]
-        cf = bv[o_fc + i] + W[row_md, i]
+    ue = numba.uint64(N_RIGID)       # unsigned indices: no wrap-around test per element (see matvec)
+    ur = numba.uint64(nq + N_RIGID)
+    u_fc = numba.uint64(o_fc)
+    u_w2 = numba.uint64(o_w2)
+    u_d = numba.uint64(o_d)
+    for i in range(numba.uint64(n)):
+        eta_i = y[ue + i]
+        rate_i = y[ur + i]
+        cf = bv[u_fc + i] + W[row_md, i]
         centrifugal_power += cf * rate_i
-        f = -bv[o_w2 + i] * eta_i - bv[o_d + i] * rate_i + w2 * cf
+        f = -bv[u_w2 + i] * eta_i - bv[u_d + i] * rate_i + w2 * cf
         if stiff:
             f -= gx * W[row_gx, i] + gy * W[row_gy, i]
-        W[row, N_RIGID + i] += f
+        W[row, ue + i] += f
     W[row, 3] += -2.0 * w * centrifugal_power
     if stiff:
         # d/d theta of the gravity part of the geometric potential 1/2 eta^T (g_x G_x + g_y G_y) eta
@@ -981,21 +986,26 @@ def flex_point(y, nq, bv, cache, k, W, row):
     vz = 0.0
     c = cache[fr.K_COS]
     s = cache[fr.K_SIN]
-    for j in range(n):
-        px = bv[o + j]
-        py = bv[o + n + j]
-        pz = bv[o + 2 * n + j]
-        eta = y[N_RIGID + j]
-        rate = y[nq + N_RIGID + j]
+    un = numba.uint64(n)             # unsigned indices: no wrap-around test per element (see matvec)
+    uo = numba.uint64(o)
+    uo2 = numba.uint64(o + 2 * n)
+    ue = numba.uint64(N_RIGID)
+    ur = numba.uint64(nq + N_RIGID)
+    for j in range(un):
+        px = bv[uo + j]
+        py = bv[uo + un + j]
+        pz = bv[uo2 + j]
+        eta = y[ue + j]
+        rate = y[ur + j]
         lx += px * eta
         ly += py * eta
         lz += pz * eta
         vx += px * rate
         vy += py * rate
         vz += pz * rate
-        W[row, N_RIGID + j] = c * px - s * py
-        W[row + 1, N_RIGID + j] = s * px + c * py
-        W[row + 2, N_RIGID + j] = pz
+        W[row, ue + j] = c * px - s * py
+        W[row + 1, ue + j] = s * px + c * py
+        W[row + 2, ue + j] = pz
     ux = c * lx - s * ly
     uy = s * lx + c * ly
     evx = c * vx - s * vy
@@ -1027,12 +1037,17 @@ def flex_point_state(y, nq, bv, cache, k):
     vx = 0.0
     vy = 0.0
     vz = 0.0
-    for j in range(n):
-        eta = y[N_RIGID + j]
-        rate = y[nq + N_RIGID + j]
-        px = bv[o + j]
-        py = bv[o + n + j]
-        pz = bv[o + 2 * n + j]
+    # unsigned indices: no wrap-around test per element (see matvec)
+    un = numba.uint64(n)
+    uo = numba.uint64(o)
+    ue = numba.uint64(N_RIGID)
+    ur = numba.uint64(nq + N_RIGID)
+    for j in range(un):
+        eta = y[ue + j]
+        rate = y[ur + j]
+        px = bv[uo + j]
+        py = bv[uo + un + j]
+        pz = bv[uo + numba.uint64(2) * un + j]
         lx += px * eta
         ly += py * eta
         lz += pz * eta
@@ -1062,8 +1077,13 @@ def flex_apply_hub_load(y, bv, cache, side, ux, uy, fx, fy, fz, torque, W, row):
     W[row, 1] += fy
     W[row, 2] += fz
     W[row, 3] += -uy * fx + ux * fy + torque
-    for j in range(n):
-        W[row, N_RIGID + j] += bv[o + j] * lx + bv[o + n + j] * ly + bv[o + 2 * n + j] * fz + bv[o_r + j] * torque
+    un = numba.uint64(n)             # unsigned indices: no wrap-around test per element (see matvec)
+    uo = numba.uint64(o)
+    uo2 = numba.uint64(o + 2 * n)
+    ur = numba.uint64(o_r)
+    ue = numba.uint64(N_RIGID)
+    for j in range(un):
+        W[row, ue + j] += bv[uo + j] * lx + bv[uo + un + j] * ly + bv[uo2 + j] * fz + bv[ur + j] * torque
 
 
 @numba.njit(cache=True, error_model="numpy")
