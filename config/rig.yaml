@@ -122,7 +122,7 @@ motion:
     velocity_feedforward: 1.0
 
 solver:
-  method: rkf45
+  method: auto                       # rkf45 (rigid frame), rkf45_extrapolated (flexible: 14.3k steps not 20.9k)
   rtol: 1.0e-6
   atol_position: 1.0e-9
   atol_velocity: 1.0e-7

@@ -243,7 +243,10 @@ class Motion:
 
 @dataclass(frozen=True)
 class Solver:
-    method: Literal["rkf45"] = spec()
+    method: Literal["auto", "rkf45", "rkf45_extrapolated"] = spec(
+        doc="rkf45: Fehlberg 4(5), the 4th-order solution propagated; rkf45_extrapolated: the same pair and error "
+            "control, the 5th-order solution propagated (local extrapolation); auto: rkf45 for the rigid frame, "
+            "rkf45_extrapolated for the flexible one (30 % fewer steps there)")
     rtol: float = spec("1", gt=0.0, lt=1.0)
     atol_position: float = spec("m", gt=0.0)
     atol_velocity: float = spec("m/s", gt=0.0)

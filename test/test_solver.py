@@ -126,3 +126,20 @@ def test_divergence_from_a_nonsense_step_limit_is_reported():
                                             "solver.min_step": 5e-4})
     with pytest.raises(SimulationError, match=r"t = .* s: step size underflow"):
         simulate(params, duration=0.05)
+
+
+def test_solver_method_selects_the_propagated_order():
+    """solver.method: 'auto' is plain Fehlberg for the rigid frame; 'rkf45_extrapolated' propagates the 5th-order
+    solution with the same error control: another sequence of steps, the same motion within the tolerances."""
+    base = load_params()
+    runs = {m: simulate(replace_params(base, {"solver.method": m}), duration=0.1)
+            for m in ("auto", "rkf45", "rkf45_extrapolated")}
+    np.testing.assert_array_equal(runs["auto"].signals["hub_angle"], runs["rkf45"].signals["hub_angle"])
+    assert runs["auto"].stats["steps"] == runs["rkf45"].stats["steps"]
+    a, b = runs["rkf45"], runs["rkf45_extrapolated"]
+    assert a.stats["steps"] != b.stats["steps"]
+    for key in ("hub_angle", "piston_position"):
+        scale = np.max(np.abs(a.signals[key] - a.signals[key][0])) + 1e-12
+        assert np.max(np.abs(a.signals[key] - b.signals[key])) < 1e-3 * scale, key
+    assert np.max(np.abs(a.signals["pressure_rodless"] - b.signals["pressure_rodless"])) < 1e-3 * np.max(
+        np.abs(a.signals["pressure_rodless"]))

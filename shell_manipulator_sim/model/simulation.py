@@ -152,7 +152,7 @@ class Simulator:
             raise ConfigError("parameters", "solver.output_rate", f"must be > 0, got {self.output_rate}")
         self.model = sy.build_model(params, initial_pressures, pressure_driven)
         self._initial_pressures = initial_pressures
-        self._tableau = tableau or default_tableau(self.model.info["frame"] == "flexible")
+        self._tableau = tableau or solver_tableau(params.solver.method, self.model.info["frame"] == "flexible")
         self.reset()
 
     def reset(self) -> None:
@@ -237,15 +237,18 @@ class Simulator:
         return out
 
 
-def default_tableau(flexible: bool):
-    """Fehlberg 4(5) for the rigid frame; for the flexible one with local extrapolation (the 5th-order solution
-    propagated, the step still controlled by the 4th-order error estimate): at c = 0.025 mm the loaded luffing
+def solver_tableau(method: str, flexible: bool):
+    """The tableau of solver.method. "auto": Fehlberg 4(5) for the rigid frame; for the flexible one with local
+    extrapolation (the 5th-order solution propagated, the step still controlled by the 4th-order error
+    estimate): at c = 0.025 mm the loaded luffing
     takes 14,265 steps instead of 20,881 (the hubs' axial-stop rattling bounded the 4th-order run's steps through
     the frame's axial rate Z'), at 0.5 mm 21,082 instead of 23,682; radial peaks within 0.4 % of the 4th-order
     run and closer to a 100x tighter tolerance run."""
     from ..solver import rkf45
 
-    return rkf45.FEHLBERG45_EXTRAPOLATED if flexible else rkf45.FEHLBERG45
+    if method == "auto":
+        method = "rkf45_extrapolated" if flexible else "rkf45"
+    return rkf45.FEHLBERG45_EXTRAPOLATED if method == "rkf45_extrapolated" else rkf45.FEHLBERG45
 
 
 _COMPILED: set = set()
