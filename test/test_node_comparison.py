@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import struct
 import subprocess
 import sys
@@ -16,7 +17,8 @@ from shell_manipulator_sim.compare import compare_sessions
 from shell_manipulator_sim.io.bags import read_signals
 from shell_manipulator_sim.topics import load_topics
 
-from node_testing import RawSink, bag_messages, error_lines, spin_until_exit, start_node, wait_exit, write_session
+from node_testing import (RawSink, bag_messages, error_lines, spin_until_exit, start_node, wait_exit,
+                          wait_for_log, write_session)
 
 CATALOG = load_topics()
 SIGNALS = ["hub_angle", "hub_rate", "piston_position", "pressure_rodless", "strain_beam1"]
@@ -280,3 +282,33 @@ def test_batch_encoder_gives_the_multiarray_rclpy_and_rosbags_read():
             assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [
                 ("sample", rows, rows * len(columns)), (",".join(columns), len(columns), len(columns))]
             np.testing.assert_array_equal(np.asarray(msg.data).reshape(rows, len(columns)), table)
+
+
+def _scheduling_policies(pid: int) -> list[int]:
+    """The scheduling policy (0 ordinary, 1 SCHED_FIFO) of each thread of a process, from /proc."""
+    policies = []
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{tid}/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        policies.append(int(fields[38]))      # field 41 of stat(5), counted from the state field (3)
+    return policies
+
+
+def test_realtime_priority_puts_every_thread_under_sched_fifo(ros):
+    """realtime_priority: every thread of the node (Python and middleware) under SCHED_FIFO where the process may
+    (root or CAP_SYS_NICE), else one warning and ordinary scheduling; 0 leaves all threads ordinary."""
+    plain = start_node("comparison", {}, ros.domain_id)
+    fifo = start_node("comparison", {"realtime_priority": 5}, ros.domain_id)
+    try:
+        for proc in (plain, fifo):
+            assert wait_for_log(proc, "comparing", 30.0), proc.output
+        assert set(_scheduling_policies(plain.pid)) == {0}
+        policies = _scheduling_policies(fifo.pid)
+        if os.geteuid() == 0:
+            assert len(policies) > 3 and set(policies) == {1}, policies
+            assert "realtime_priority" not in fifo.output, fifo.output
+        else:
+            assert set(policies) == {0} and "realtime_priority=5: not permitted" in fifo.output, fifo.output
+    finally:
+        plain.close()
+        fifo.close()

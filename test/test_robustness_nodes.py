@@ -57,6 +57,7 @@ NODE_CASES: dict[str, list] = {
         ("report in no directory", lambda b, out: {"report_path": out / "none" / "r.json"},
          r"parameter report_path: directory .*none does not exist"),
         ("csv rate", lambda b, out: {"csv_path": out / "c.csv", "csv_rate": -1.0}, r"parameter csv_rate"),
+        ("realtime priority", lambda b, out: {"realtime_priority": 120}, r"parameter realtime_priority=120"),
     ],
     "simulator": [
         ("missing params file", lambda b, out: {"params_file": out / "nope.yaml"}, r"nope\.yaml.*file not found"),

@@ -1,9 +1,10 @@
 """The live comparison node at 1x playback of a session with 2 kHz rig sensors on 6 channels (plus the 1 kHz
 simulation of the same 6 signals): 18k messages/s into the node.
 
-Two runs, one per kind of error output the bench subscribes to: "batch" (the node's `_error_batch` topics, one
-message per signal per alignment pass: the target's configuration) and "sample" (the per-sample `_error`
-topics, 12k messages/s out of the node; printed for comparison: on 2 cores this one saturates the machine).
+One run per case of CASES: the error output the bench subscribes to, "batch" (the node's `_error_batch` topics,
+one message per signal per alignment pass) or "sample" (the per-sample `_error` topics, 12k messages/s out of
+the node), and the node's `realtime_priority` (SCHED_FIFO 10, or 0: ordinary scheduling, where the node waits
+for time slices behind the player on a 2-core machine). The target's configuration is batch with SCHED_FIFO.
 
 The session is a bag written here; it is played (from memory) by the bag_player's own timing loop
 (nodes.bag_player.Playback) in this process, which notes the system time each rig message was sent; one
@@ -34,7 +35,9 @@ RIG_RATE, SIM_RATE = 2000.0, 1000.0
 TOLERANCE = 3e-3
 SKIP_BEFORE = 0.2
 DOMAIN_ENV = "SHELL_MANIPULATOR_SIM_BENCH_DOMAIN"
-OUTPUTS = ("batch", "sample")     # the node's _error_batch topics (one message per pass), its per-sample topics
+# (error output the bench subscribes to, the node's realtime_priority): the node's _error_batch topics (one
+# message per signal per pass) or its per-sample _error topics; SCHED_FIFO 10 or ordinary scheduling
+CASES = (("batch", 10), ("batch", 0), ("sample", 10))
 
 
 def _signal(key: str, t: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndarray:
@@ -83,16 +86,17 @@ def _thread_cpu(pid: int) -> dict[str, float]:
 
 
 def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None,
-        outputs: tuple[str, ...] = OUTPUTS) -> dict:
-    """Both kinds of error output, one playback each. `rate`: playback speed (1 = the target);
-    `node_params`: extra comparison-node parameters (tuning runs)."""
-    results = {output: measure(5.0 if quick else 20.0, rate, node_params, output) for output in outputs}
-    batch = results.get("batch")
-    if batch is not None:
-        ok = batch["dropped_messages"] == 0 and batch["publish_latency_ms_p99"] <= 10.0
-        print(f"target (batch output, rate {rate:g}): 0 dropped and p99 <= 10 ms -> "
-              f"{'met' if ok else 'NOT met'} (dropped {batch['dropped_messages']}, p99 "
-              f"{batch['publish_latency_ms_p99']:.2f} ms)", flush=True)
+        cases: tuple[tuple[str, int], ...] = CASES) -> dict:
+    """One playback per case of CASES. `rate`: playback speed (1 = the target); `node_params`: extra
+    comparison-node parameters (tuning runs)."""
+    results = {}
+    for output, priority in cases:
+        params = {"realtime_priority": priority, **(node_params or {})}
+        results[f"{output}_rt{priority}"] = measure(5.0 if quick else 20.0, rate, params, output)
+    for name, result in results.items():
+        ok = result["dropped_messages"] == 0 and result["publish_latency_ms_p99"] <= 10.0
+        print(f"{name}: 0 dropped and p99 <= 10 ms -> {'met' if ok else 'NOT met'} (dropped "
+              f"{result['dropped_messages']}, p99 {result['publish_latency_ms_p99']:.2f} ms)", flush=True)
     return results
 
 
@@ -240,7 +244,7 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
         errors_out = {k: report["signals"].get(k, {}).get("count", 0) for _, k in CHANNELS}
         errors_received = sum(len(v) for v in received.values())
         result = {
-            "output": output, "rate": rate,
+            "output": output, "rate": rate, "node_params": dict(node_params or {}),
             "duration_s": duration, "messages_sent": total_sent, "send_rate_msg_s": total_sent / summary.wall_s,
             "playback_wall_s": summary.wall_s, "messages_processed": processed,
             "dropped_messages": total_sent - processed,
@@ -258,7 +262,7 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
             "cpu_count": os.cpu_count(), "load_average_1min": os.getloadavg()[0],
         }
         wall = summary.wall_s
-        print(f"[{output} output, rate {rate:g}] sent {total_sent} messages in {wall:.2f} s "
+        print(f"[{output} output, realtime_priority {(node_params or {}).get('realtime_priority', 0)}, rate {rate:g}] sent {total_sent} messages in {wall:.2f} s "
               f"({result['send_rate_msg_s']:.0f} msg/s in, {result['error_messages_received'] / wall:.0f} error "
               f"messages/s back carrying {errors_received / wall:.0f} errors/s)")
         print(f"processed by the node: {processed} -> dropped {result['dropped_messages']} (rig samples dropped "

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
 import signal
 import struct
 import sys
@@ -245,6 +246,41 @@ def positive(node: Node, name: str, value: float, allow_zero: bool = False) -> f
     if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
         raise NodeConfigError(f"parameter {name}={value!r}: must be a finite number {bound}")
+    return value
+
+
+def set_realtime_priority(priority: int) -> str | None:
+    """Put every thread of this process (the Python thread and the middleware's) under SCHED_FIFO at
+    `priority`; threads started later inherit it. Returns why not, or None. On a machine that the player,
+    a plotter and the node share, a node that must answer within milliseconds otherwise waits behind them
+    for a time slice (Linux keeps 5 % of each core for other work under RT throttling)."""
+    if not hasattr(os, "sched_setscheduler"):
+        return "SCHED_FIFO is not available on this platform"
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:
+        tasks = [str(threading.get_native_id())]
+    try:
+        for tid in tasks:
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        return "not permitted (needs CAP_SYS_NICE or an rtprio limit, e.g. in /etc/security/limits.conf)"
+    except OSError as exc:
+        return str(exc)
+    return None
+
+
+def realtime_priority_parameter(node: Node, description: str) -> int:
+    """The `realtime_priority` parameter (0 = ordinary scheduling, 1..99 = SCHED_FIFO), applied at once; a
+    refusal is one warning and ordinary scheduling."""
+    value = declare(node, "realtime_priority", 0, description)
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
+        raise NodeConfigError(f"parameter realtime_priority={value!r}: give an integer 0..99 (0 = off)")
+    if value:
+        problem = set_realtime_priority(value)
+        if problem:
+            node.get_logger().warning(f"realtime_priority={value}: {problem}; running with ordinary scheduling")
+            return 0
     return value
 
 

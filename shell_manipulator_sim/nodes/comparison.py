@@ -35,6 +35,8 @@ Parameters
     report_path        JSON report file ("" = none)
     csv_path           CSV file ("" = none); csv_rate Hz (0 = the highest rig rate)
     type_check_period  s between checks that the publishers of the subscribed topics have the msg_configs type
+    realtime_priority  0 (default) or 1..99: SCHED_FIFO for the node's threads, so that a busy machine (the
+                       player, a plotter) cannot keep it waiting for a time slice; needs CAP_SYS_NICE
 
 Speed: raw subscriptions that no executor sees, taken by the node from the readers' queues every
 `poll_period` and decoded straight from the CDR bytes; raw error messages from a serialised template, one
@@ -47,7 +49,6 @@ from __future__ import annotations
 
 import gc
 import math
-import os
 import sys
 import time
 from collections import deque
@@ -64,7 +65,7 @@ from ..compare.report import (AUTO_TOLERANCE_FACTOR, DEFAULT_MAX_LAG, DEFAULT_SK
 from ..errors import DataError, UserError
 from ..topics import SignalSpec, TopicCatalog, TopicSpec, load_topics
 from ._common import (EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, RawEncoder, SampleBatchEncoder,
-                      declare, positive, required_message_class, run_node, status_value, steady_clock, wrong_publisher_types)
+                      declare, positive, realtime_priority_parameter, required_message_class, run_node, status_value, steady_clock, wrong_publisher_types)
 
 NODE_NAME = "comparison"
 AUTO_TOLERANCE_SAMPLES = 51          # sim samples whose median interval sets an "auto" tolerance
@@ -296,6 +297,9 @@ class ComparisonNode(ManagedNode):
         # the modules and objects of start-up (numba, scipy, rclpy) never become garbage: keep them out of the
         # collector's full passes, which would otherwise stall the data path for milliseconds
         gc.freeze()
+        # last: the middleware's threads exist now
+        self.realtime_priority = realtime_priority_parameter(
+            self, "SCHED_FIFO priority of the node's threads (0 = off; 1..99 needs CAP_SYS_NICE)")
         self.get_logger().info(
             f"comparing {', '.join(c.key for c in self.channels)} (offset {self.offset:g} s, tolerance "
             f"{self.tolerance if self.tolerance is not None else 'none'}, {self.interp}, first "
@@ -613,11 +617,9 @@ def _monotone_length(stamps: list, last: float, strict: bool) -> int:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    # Fast DDS sends in the publishing thread unless told otherwise (about 20 us per message to a subscriber
-    # in another process, measured): with asynchronous publication its own thread sends, and this one,
-    # which also runs every callback, keeps up with 12k error messages/s. An explicit setting wins.
-    os.environ.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "ASYNCHRONOUS")
-
+    # Fast DDS's default synchronous publication: sending a batch message in this thread (~20 us, measured)
+    # costs less than waking its asynchronous sender thread for it, which took 0.6 s of CPU per 5 s of
+    # 1x playback even for the ~1k batch messages/s (measured). RMW_FASTRTPS_PUBLICATION_MODE still wins.
     def factory(context):
         return ComparisonNode(context=context)
 
