@@ -175,7 +175,8 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
                         source, arrived = info["source_timestamp"], info["received_timestamp"]
                         if output == "batch":
                             rows = _batch_rows(data)
-                            sink.extend((ns, source, arrived) for ns in np.rint(rows[:, 0] * 1e9).astype(np.int64).tolist())
+                            stamps = np.rint(rows[:, 0] * 1e9).astype(np.int64).tolist()
+                            sink.extend((ns, source, arrived) for ns in stamps)
                         else:
                             sec, nanosec = struct.unpack_from("<iI", data, 4)
                             sink.append((sec * 1_000_000_000 + nanosec, source, arrived))
@@ -253,7 +254,8 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
             "errors_received": errors_received, "error_messages_received": sum(count[0] for count in message_counts),
             # the target's measure: rig message published -> error published (middleware stamps, every channel)
             "publish_latency_ms_p50": pct(pub, 50), "publish_latency_ms_p90": pct(pub, 90),
-            "publish_latency_ms_p99": pct(pub, 99), "publish_latency_ms_max": float(pub.max()) if pub.size else float("nan"),
+            "publish_latency_ms_p99": pct(pub, 99),
+            "publish_latency_ms_max": float(pub.max()) if pub.size else float("nan"),
             "delivery_latency_ms_p50": pct(dlv, 50), "delivery_latency_ms_p99": pct(dlv, 99),
             "player_lateness_ms_p99": summary.late_percentile(99) * 1e3,
             "node_latency_ms_p50": report.get("latency_ms", {}).get("p50"),
@@ -262,7 +264,8 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
             "cpu_count": os.cpu_count(), "load_average_1min": os.getloadavg()[0],
         }
         wall = summary.wall_s
-        print(f"[{output} output, realtime_priority {(node_params or {}).get('realtime_priority', 0)}, rate {rate:g}] sent {total_sent} messages in {wall:.2f} s "
+        priority = (node_params or {}).get("realtime_priority", 0)
+        print(f"[{output} output, realtime_priority {priority}, rate {rate:g}] sent {total_sent} messages in {wall:.2f} s "
               f"({result['send_rate_msg_s']:.0f} msg/s in, {result['error_messages_received'] / wall:.0f} error "
               f"messages/s back carrying {errors_received / wall:.0f} errors/s)")
         print(f"processed by the node: {processed} -> dropped {result['dropped_messages']} (rig samples dropped "

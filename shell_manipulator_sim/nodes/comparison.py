@@ -65,7 +65,8 @@ from ..compare.report import (AUTO_TOLERANCE_FACTOR, DEFAULT_MAX_LAG, DEFAULT_SK
 from ..errors import DataError, UserError
 from ..topics import SignalSpec, TopicCatalog, TopicSpec, load_topics
 from ._common import (EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, RawEncoder, SampleBatchEncoder,
-                      declare, positive, realtime_priority_parameter, required_message_class, run_node, status_value, steady_clock, wrong_publisher_types)
+                      declare, positive, realtime_priority_parameter, required_message_class, run_node, status_value,
+                      steady_clock, wrong_publisher_types)
 
 NODE_NAME = "comparison"
 AUTO_TOLERANCE_SAMPLES = 51          # sim samples whose median interval sets an "auto" tolerance
