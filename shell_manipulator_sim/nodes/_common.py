@@ -449,16 +449,16 @@ def drain(executor, node: ManagedNode, idle: float = 0.1, limit: float = 3.0) ->
 
 
 def spin_batched(executor, node: ManagedNode, context, stop: StopRequest, period: float,
-                 executor_period: float = 0.004) -> None:
+                 executor_period: float = 0.01) -> None:
     """Take what arrived every `period` seconds, all at once, instead of waking for every message.
 
     At kHz message rates the per-event wake-ups (a futex wait and a context switch in this thread, for each
     message) cost more than the callbacks themselves; sleeping `period` between batches adds at most that to
-    the latency. The node's raw inputs are taken every period; the executor (timers, services, and any
-    ordinary subscription) is served at most every `executor_period`, one batch of events each time, because
-    even an empty spin_once costs ~30 us (measured): a batch ends at the first dispatch that ran no data
-    callback (`activity` unchanged) or after one dispatch when the node has raw inputs only."""
-    spin_once = executor.spin_once
+    the latency. The node's raw inputs are taken every period; the executor (timers, services, ordinary
+    subscriptions such as /clock with use_sim_time) every `executor_period`, everything it has ready each
+    time: spin_until_future_complete with a zero timeout drains the ready events (~110 us of CPU when there
+    are none, measured), where spin_once takes one, which falls behind a 1 kHz /clock."""
+    spin_until = executor.spin_until_future_complete
     sleep = time.sleep
     take_pending = node.take_pending
     clock = time.monotonic
@@ -466,14 +466,9 @@ def spin_batched(executor, node: ManagedNode, context, stop: StopRequest, period
     while context.ok() and not stop.requested and not node.finished:
         sleep(period)
         take_pending()
-        if clock() < next_service:
-            continue
-        next_service = clock() + executor_period
-        while True:
-            before = node.activity
-            spin_once(timeout_sec=0.0)
-            if node.activity == before or not node.subscriptions:
-                break
+        if clock() >= next_service:
+            next_service = clock() + executor_period
+            spin_until(node.done, timeout_sec=0.0)
 
 
 def run_node(factory: Callable[..., ManagedNode], args: Sequence[str] | None, name: str,
