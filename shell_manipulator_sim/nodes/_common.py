@@ -188,10 +188,9 @@ class SampleBatchEncoder:
         self._label = ",".join(self.columns).encode()
 
     @staticmethod
-    def _string(buf: bytearray, text: bytes) -> None:
-        while (len(buf) - 4) % 4:       # CDR aligns from the end of the 4-byte encapsulation header
+    def _align(buf: bytearray, size: int) -> None:
+        while (len(buf) - 4) % size:    # CDR aligns from the end of the 4-byte encapsulation header
             buf.append(0)
-        buf += _U32.pack(len(text) + 1) + text + b"\0"
 
     def encode(self, *columns: np.ndarray) -> bytes:
         """One message from `columns` (1-D arrays of one length, in the order given to the constructor)."""
@@ -201,13 +200,12 @@ class SampleBatchEncoder:
         buf = bytearray(b"\x00\x01\x00\x00")
         buf += _U32.pack(2)
         for label, size, stride in ((self.ROW_LABEL.encode(), rows, rows * width), (self._label, width, width)):
-            self._string(buf, label)
-            while (len(buf) - 4) % 4:
-                buf.append(0)
+            buf += _U32.pack(len(label) + 1) + label + b"\0"
+            self._align(buf, 4)
             buf += struct.pack("<II", size, stride)
         buf += struct.pack("<II", 0, rows * width)          # data_offset, then the length of data
-        while rows and (len(buf) - 4) % 8:                  # the first float64 aligns (an empty array: no pad)
-            buf.append(0)
+        if rows:                                            # the first float64 aligns (an empty array: no pad)
+            self._align(buf, 8)
         table = np.empty((rows, width), dtype="<f8")
         for j, column in enumerate(columns):
             table[:, j] = column
