@@ -118,3 +118,23 @@ def describe_machine(info: dict | None = None) -> str:
     blas = ", ".join(f"{b['architecture']} x{b['threads']}" for b in info["blas"]) or "none found"
     return (f"{info['cpu']}, {info['cores']} cores ({info['host_cpu']}, AVX-512 {'yes' if info['avx512f'] else 'no'}); "
             f"numba {info['numba']} compiling for {info['numba_cpu']}; OpenBLAS kernels {blas}")
+
+
+def effective_sample_count(residuals, max_lag: int = 5000) -> float:
+    """N / tau with the integrated autocorrelation time tau = 1 + 2 sum rho_k, summed until rho_k first
+    drops below 0.05 (Sokal's window). Filtered, oversampled residuals are far from independent. (Here, below
+    identify/ and compare/, as both use it: the uncertainty of a fit and the noise floor of an error.)"""
+    import numpy as np
+
+    r = residuals - residuals.mean()
+    n = r.size
+    denom = float(np.dot(r, r))
+    if n < 3 or denom == 0.0:
+        return float(n)
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    spec = np.fft.rfft(r, size)
+    acf = np.fft.irfft(spec * np.conj(spec), size)[: min(max_lag, n)] / denom
+    below = np.nonzero(acf < 0.05)[0]
+    window = int(below[0]) if below.size else acf.size
+    tau = max(1.0, 1.0 + 2.0 * float(np.sum(acf[1:window])))
+    return n / tau

@@ -389,3 +389,37 @@ def params_to_yaml(params: RigParams) -> str:
 
 def params_table(params: RigParams) -> list[tuple[str, Any, str, str]]:
     return flatten(params)
+
+
+def apply_parameter_extensions(params: RigParams) -> RigParams:
+    """Fold enabled `parameter`-kind extensions into the rig parameters they change.
+
+    The folded extensions are removed from the result's `extensions`, so applying twice changes nothing.
+    """
+    from .model.extensions import EXTENSIONS, enabled_extensions, extension_parameter
+
+    overrides: dict[str, object] = {}
+    folded: list[str] = []
+    for name in enabled_extensions(params):
+        spec = EXTENSIONS[name]
+        if spec.kind != "parameter":
+            continue
+        (parameter,) = spec.parameters
+        value = extension_parameter(params, name, parameter.key)
+        current = _dotted(params, spec.target)
+        if spec.operation == "scale":
+            new = [c * value for c in current] if isinstance(current, tuple) else current * value
+        else:
+            new = value
+        overrides[spec.target] = new
+        folded.append(name)
+    if not overrides:
+        return params
+    overrides["extensions"] = {k: v for k, v in to_plain(params.extensions).items() if k not in folded}
+    return replace_params(params, overrides)
+
+
+def _dotted(obj: object, dotted: str):
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj

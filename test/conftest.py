@@ -62,7 +62,7 @@ _audit = {"member": None, "paused": False}
 
 def _install_audit_perturbation() -> None:
     """SHELL_MANIPULATOR_SIM_TEST_PERTURBATION=M: every in-process simulation that does not choose its own
-    ensemble member runs as member M (model/ensemble.py: initial state and first step perturbed at the level
+    ensemble member runs as member M (studies/ensemble.py: initial state and first step perturbed at the level
     of the integration tolerance), module-scoped fixtures included. A test that still passes does not hang on
     one trajectory of the chaotic contact dynamics; one that fails reads a figure off a single trajectory
     (issue 17). Tests marked nominal_trajectory compare with the unperturbed run by construction."""
@@ -70,7 +70,7 @@ def _install_audit_perturbation() -> None:
     if not member:
         return
     from shell_manipulator_sim.model import simulation
-    from shell_manipulator_sim.model.ensemble import Perturbation
+    from shell_manipulator_sim.studies.ensemble import Perturbation
 
     _audit["member"] = int(member)
     original = simulation.Simulator.__init__

@@ -131,8 +131,8 @@ def test_params_yaml_round_trip(tmp_path):
 
 
 def test_extensions_neutral_unless_enabled_and_fold_once():
-    from shell_manipulator_sim.model.extensions import (EXTENSIONS, apply_parameter_extensions,
-                                                        extension_parameter)
+    from shell_manipulator_sim.model.extensions import EXTENSIONS, extension_parameter
+    from shell_manipulator_sim.params import apply_parameter_extensions
 
     base = load_params()
     for name, spec in EXTENSIONS.items():

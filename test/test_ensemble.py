@@ -1,4 +1,4 @@
-"""Ensembles (model/ensemble.py): perturbations at the integration tolerance, statistics, the map over members."""
+"""Ensembles (studies/ensemble.py): perturbations at the integration tolerance, statistics, the map over members."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ import pickle
 import numpy as np
 import pytest
 
-from shell_manipulator_sim.model import ensemble as en
+from shell_manipulator_sim.studies import ensemble as en
 from shell_manipulator_sim.model.simulation import simulate
 from shell_manipulator_sim.params import load_params, replace_params
 

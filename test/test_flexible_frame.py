@@ -349,7 +349,7 @@ CONSERVATIVE = {"joints.restitution": 1.0, "effects.joint_friction": False, "eff
                 "solver.atol_modal_velocity": 1e-9}
 
 
-# Bounds of the chaotic figures below from an 8-member ensemble per case (model/ensemble.py: initial state and
+# Bounds of the chaotic figures below from an 8-member ensemble per case (studies/ensemble.py: initial state and
 # first step perturbed at the integration tolerance; the runs differ like those of two CPUs): energy drift
 # max |E - E0| 1.1e-4..3.3e-4 J with stiffening, 2e-6..3e-5 J without (free play, c = 0.1 mm); the right tilt
 # spring at c = 0.1 mm: peak moment 92..146 N m, time inside the free play 63..69 %, mean |moment| 11..16 N m

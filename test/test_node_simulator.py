@@ -137,7 +137,7 @@ def test_pressure_driven_by_played_rig_session(ros, tmp_path):
     `compare --simulate` (model.replay: the same time origin and the same integration steps) exactly."""
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from shell_manipulator_sim.model.replay import replay_pressures
+    from shell_manipulator_sim.measure.replay import replay_pressures
     from shell_manipulator_sim.params import load_params, replace_params
 
     observer = ros.node("observer")

@@ -17,7 +17,7 @@ from shell_manipulator_sim.params import load_params, replace_params
 from shell_manipulator_sim.refine import SessionSignals, refine_sessions, write_extended_params
 from shell_manipulator_sim.refine.effects import Effect
 from shell_manipulator_sim.refine.friction_session import multiplier_series
-from shell_manipulator_sim.refine.measurement import to_measured, to_true
+from shell_manipulator_sim.measure.transforms import to_measured, to_true
 from shell_manipulator_sim.refine.search import HOLDOUT_MARGIN, CandidateFit, evaluate, rank_key
 from shell_manipulator_sim.refine.session import HOLDOUT
 from shell_manipulator_sim.rig.sensors import MeasurementEffect

@@ -144,7 +144,7 @@ BAG_ENTRIES: dict[str, BagEntry] = {
     "study --pressures": BagEntry(
         lambda bag, out, i: ["study", "clearance", "--pressures", bag, "--duration", "0.02", "--values",
                              "0.1e-3", "--frame", "rigid", "--plots", out / "figures", "--json"],
-        guard=("shell_manipulator_sim.model.studies:StudyResult.plot",)),
+        guard=("shell_manipulator_sim.studies.parameter_studies:StudyResult.plot",)),
     "refine": BagEntry(
         lambda bag, out, i: ["refine", bag, "--out", out / "r.yaml", "--report", out / "report", "--json"],
         guard=("shell_manipulator_sim.refine.core:run_search",

@@ -1,4 +1,4 @@
-"""Calibration of the G-tagged parameters against the seed's figures (model/seed_calibration.py): parameter
+"""Calibration of the G-tagged parameters against the seed's figures (studies/seed_calibration.py): parameter
 mapping, residuals against the seed's numbers, and the MELPSO search on a synthetic rig with a known optimum
 (the map is injectable, so the machinery is tested without hundreds of simulations)."""
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shell_manipulator_sim.model import seed_calibration as sc
+from shell_manipulator_sim.studies import seed_calibration as sc
 from shell_manipulator_sim.params import load_params
 
 CALIBRATED = Path(__file__).resolve().parent.parent / "config" / "rig_seed_calibrated.yaml"

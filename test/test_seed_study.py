@@ -1,4 +1,4 @@
-"""The seed-reproduction study (model/seed_study.py, `shell-manipulator study seed`): cases, figure extraction
+"""The seed-reproduction study (studies/seed_study.py, `shell-manipulator study seed`): cases, figure extraction
 against constructed records with known answers, the Sec. 5.1 stiffness check against its closed form, and one
 short run through the command whose peaks must equal the simulator's own statistics."""
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shell_manipulator_sim.model import seed_study as ss
+from shell_manipulator_sim.studies import seed_study as ss
 from shell_manipulator_sim.params import load_params, replace_params
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,4 +1,4 @@
-"""Parameter studies (model/studies.py, `shell-manipulator study`): cases, errors, trends, figures, CLI."""
+"""Parameter studies (studies/parameter_studies.py, `shell-manipulator study`): cases, errors, trends, figures, CLI."""
 from __future__ import annotations
 
 import json
@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from shell_manipulator_sim.errors import ConfigError
-from shell_manipulator_sim.model import studies as st
+from shell_manipulator_sim.studies import parameter_studies as st
 from shell_manipulator_sim.params import load_params, replace_params
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -147,7 +147,7 @@ def test_cli_pressure_driven_study_uses_the_bags_pressures(tmp_path):
 
 def test_study_pressures_follow_the_replay_time_origin(monkeypatch):
     """`study --pressures` drives the cases by the same time-origin rule as `simulate --pressures` and the
-    simulator node (model/replay.py): a recording whose clock starts at 1000 s gives the same drive and
+    simulator node (measure/replay.py): a recording whose clock starts at 1000 s gives the same drive and
     duration as one starting at 0, and the duration is capped at the measured span, not at the last stamp."""
     import argparse
 

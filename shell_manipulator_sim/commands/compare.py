@@ -123,8 +123,8 @@ def _simulate(args, rig: dict, params) -> tuple[dict, dict]:
 
     for key, series in (("pressure_rodless", p_a), ("pressure_rod", p_b)):   # they drive the model
         check_input_series(args.rig_bag, key, series, strictly_increasing=True)
-    from ..model.replay import replay_pressures
-    from ..refine.measurement import measured_view, sensor_effects
+    from ..measure.replay import replay_pressures
+    from ..measure.transforms import measured_view, sensor_effects
 
     # the shared time-origin rule (model.replay): model time 0 where both pressures are first measured, the
     # outputs stamped back on the rig's time base. An extended parameter file's sensor-side extensions: the
@@ -180,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     total = sum(c for _, c in bag_contents(args.rig_bag).topics.values())
     offset_note = ""
     if args.sim:
-        from ..model.replay import RIG_TIME_BASE, TIME_BASE_KEY
+        from ..measure.replay import RIG_TIME_BASE, TIME_BASE_KEY
 
         sim_contents = bag_contents(args.sim)
         total += sum(c for _, c in sim_contents.topics.values())

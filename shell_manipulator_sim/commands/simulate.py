@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     from ..parallel import add_dask_options
-    from .study import add_ensemble_options
+    from ._study_common import add_ensemble_options
 
     add_ensemble_options(parser, default=1)
     add_dask_options(parser)
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import ConfigError
     from ..model.simulation import simulate, summary, write_simulation_bag
-    from ..refine.measurement import measured_view, sensor_effects
+    from ..measure.transforms import measured_view, sensor_effects
     from ._common import check_output
 
     params = load_params_from_args(args)
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--duration", "", f"must be > 0 and finite, got {args.duration:g}")
     if args.output_rate is not None and not (args.output_rate > 0 and math.isfinite(args.output_rate)):
         raise ConfigError("--output-rate", "", f"must be > 0 and finite, got {args.output_rate:g}")
-    from .study import check_ensemble
+    from ._study_common import check_ensemble
 
     check_ensemble(args)
     if args.out:
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     replay = None
     if args.pressures:
         from ..io.fastread import read_input_signals
-        from ..model.replay import replay_pressures
+        from ..measure.replay import replay_pressures
 
         rig = read_input_signals(args.pressures, "rig", ["pressure_rodless", "pressure_rod"],
                                  strictly_increasing=True)
@@ -116,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         written = dataclasses.replace(result, signals=measured_view(params, result.t, result.signals))
         custom = None
         if replay is not None:
-            from ..model.replay import PRESSURES_KEY, RIG_TIME_BASE, TIME_BASE_KEY
+            from ..measure.replay import PRESSURES_KEY, RIG_TIME_BASE, TIME_BASE_KEY
 
             written = dataclasses.replace(written, t=replay.rig_time)
             custom = {TIME_BASE_KEY: RIG_TIME_BASE, PRESSURES_KEY: str(args.pressures)}

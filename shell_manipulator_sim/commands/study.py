@@ -4,30 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_params_options, check_output, emit_json, format_table, load_params_from_args
+from ._common import add_params_options, check_output, format_table, load_params_from_args
+from ._study_common import (add_ensemble_options, case_map, check_ensemble, emit_result,  # noqa: F401 (study's API)
+                            study_pressures, write_plots)
 
 HELP = ("the seed's parameter studies: radial clearance (§6.1) or Y stiffness of the cylinder support (§6.2); "
         "seed: the seed's reported figures beside ours")
 DEFAULT_STUDY_MEMBERS = 8
-
-
-def add_ensemble_options(parser: argparse.ArgumentParser, default: int) -> None:
-    """--ensemble N and --ensemble-seed S (model/ensemble.py), shared with `simulate`."""
-    parser.add_argument("--ensemble", type=int, default=default, metavar="N",
-                        help=f"run every case as N members perturbed at the level of the integration tolerance "
-                             f"(initial state, first step) and report the median and 5-95 %% range of every figure; "
-                             f"1: the single nominal run (default {default})")
-    parser.add_argument("--ensemble-seed", type=int, default=0, metavar="S",
-                        help="random stream of the ensemble's perturbations (default 0)")
-
-
-def check_ensemble(args: argparse.Namespace) -> None:
-    from ..errors import ConfigError
-
-    if args.ensemble < 1:
-        raise ConfigError("--ensemble", "", f"must be an integer >= 1, got {args.ensemble}")
-    if args.ensemble_seed < 0:
-        raise ConfigError("--ensemble-seed", "", f"must be >= 0, got {args.ensemble_seed}")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,34 +41,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_seed_arguments(parser)
 
 
-def study_pressures(args: argparse.Namespace, params) -> tuple[tuple | None, float | None]:
-    """(t, p_A, p_B) of `--pressures` on model time (the time-origin rule of model/replay.py, which simulate
-    --pressures and the simulator node share) and the duration per case: --duration, else motion.duration,
-    at most the measured span. (None, --duration) without --pressures."""
-    if not args.pressures:
-        return None, args.duration
-    from ..io.fastread import read_input_signals
-    from ..model.replay import pressure_drive
-
-    rig = read_input_signals(args.pressures, "rig", ["pressure_rodless", "pressure_rod"], strictly_increasing=True)
-    inputs, t0, t1 = pressure_drive(params, rig["pressure_rodless"], rig["pressure_rod"], where=str(args.pressures))
-    duration = args.duration if args.duration is not None else params.motion.duration
-    return (inputs.t, inputs.p_A, inputs.p_B), min(duration, t1 - t0)
-
-
-def case_map(args: argparse.Namespace, desc: str, unit: str):
-    """A map over independent runs (the cases): serial, or on Dask with --dask; with a progress bar."""
-    from ..parallel import case_mapper
-    from ..progress import progress_bar
-
-    def mapped(function, items):
-        items = list(items)
-        with progress_bar(total=len(items), desc=desc, unit=unit, quiet=args.quiet) as bar:
-            with case_mapper(args.dask, args.dask_workers, progress=bar.update) as mapper:
-                return mapper(function, items)
-    return mapped
-
-
 def _values(text: str | None) -> list[float] | None:
     from ..errors import ConfigError
 
@@ -102,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     import math
 
     from ..errors import ConfigError
-    from ..model.studies import STUDIES, run_study
+    from ..studies.parameter_studies import STUDIES, run_study
     from ..params import replace_params
 
     check_ensemble(args)
@@ -123,30 +78,6 @@ def run(args: argparse.Namespace) -> int:
                        map_function=case_map(args, f"study {args.study}", "case"),
                        members=args.ensemble, ensemble_seed=args.ensemble_seed)
     return emit_result(result, args, lambda out: format_text(out, STUDIES[args.study]))
-
-
-def emit_result(result, args: argparse.Namespace, text) -> int:
-    """The study's JSON (--json) or `text(out)`, after writing the figures (--plots); exit code 0."""
-    out = result.to_json()
-    if args.plots:
-        out["plots"] = write_plots(result, args.plots)
-    if args.json:
-        emit_json(out)
-    else:
-        print(text(out))
-    return 0
-
-
-def write_plots(result, target: str) -> list[str]:
-    """The figures drawn in a temporary directory, moved into `target` only when all are written."""
-    from pathlib import Path
-
-    from ._common import StagedOutputs
-
-    with StagedOutputs() as staged:
-        files = result.plot(staged.directory(target))
-        staged.commit()
-    return [str(Path(target) / f.name) for f in files]
 
 
 def _range(c: dict, key: str, side: str, scale: float = 1.0, fmt: str = "{:.0f}") -> str:

@@ -1,4 +1,4 @@
-"""`shell-manipulator study seed`: the seed's reported figures beside ours (model/seed_study.py, issue 18)."""
+"""`shell-manipulator study seed`: the seed's reported figures beside ours (studies/seed_study.py, issue 18)."""
 from __future__ import annotations
 
 import argparse
@@ -15,7 +15,7 @@ def add_seed_arguments(parser: argparse.ArgumentParser) -> None:
                        help="seed: the friction session of the Sec. 4.2 row (default: bags/friction_id_clean)")
     group.add_argument("--calibrate", metavar="DIR",
                        help="seed: instead of the table, calibrate the G-tagged parameters against the seed's figures "
-                            "(sensitivity at every bound, then MELPSO; model/seed_calibration.py) and write "
+                            "(sensitivity at every bound, then MELPSO; studies/seed_calibration.py) and write "
                             "DIR/sensitivity.json, DIR/calibration.json, DIR/rig_seed_calibrated.yaml")
     group.add_argument("--calibration-budget", metavar="P,I", default="10,8",
                        help="seed --calibrate: MELPSO particles,iterations (default 10,8; each set costs 3 cases x members)")
@@ -33,7 +33,7 @@ def run_seed(args: argparse.Namespace) -> int:
     import math
 
     from ..errors import ConfigError
-    from ..model.seed_study import format_rows, run_seed_study
+    from ..studies.seed_study import format_rows, run_seed_study
     from ..resources import bags_dir
 
     if getattr(args, "values", None):
@@ -44,7 +44,7 @@ def run_seed(args: argparse.Namespace) -> int:
     if args.plots:
         check_output("--plots", args.plots, "directory")
     members = getattr(args, "ensemble", None) or 1
-    from .study import study_pressures
+    from ._study_common import study_pressures
 
     pressures, duration = study_pressures(args, params)
     if args.calibrate:
@@ -56,7 +56,7 @@ def run_seed(args: argparse.Namespace) -> int:
     mapped = mapped_factory(args)
     result = run_seed_study(params, members, mapped, duration, pressures=pressures, frame=args.frame,
                             friction_bag=friction_bag, seed=getattr(args, "ensemble_seed", 0) or 0)
-    from .study import emit_result
+    from ._study_common import emit_result
 
     def text(out: dict) -> str:
         header = ["figure", "quantity", "seed", "ours", "median [5-95 %]" if members > 1 else "", "verdict"]
@@ -72,7 +72,7 @@ def run_seed(args: argparse.Namespace) -> int:
 
 def mapped_factory(args: argparse.Namespace):
     """A map over independent runs: serial or Dask (--dask), with a progress bar."""
-    from .study import case_map
+    from ._study_common import case_map
 
     return case_map(args, "study seed", "run")
 
@@ -82,7 +82,7 @@ def run_calibration(args: argparse.Namespace, params, mapped) -> int:
     from pathlib import Path
 
     from ..errors import ConfigError
-    from ..model.seed_calibration import SeedCalibration, calibrated_params_yaml
+    from ..studies.seed_calibration import SeedCalibration, calibrated_params_yaml
 
     try:
         particles, iterations = (int(v) for v in args.calibration_budget.split(","))
@@ -95,7 +95,7 @@ def run_calibration(args: argparse.Namespace, params, mapped) -> int:
     out_dir = Path(check_output("--calibrate", args.calibrate, "directory"))
     out_dir.mkdir(parents=True, exist_ok=True)
     duration = args.duration if args.duration is not None else params.motion.duration
-    from ..model.seed_calibration import current_values, residuals
+    from ..studies.seed_calibration import current_values, residuals
     from ..params import load_params
 
     known = set(residuals(_all_figures_one(), 1.0))

@@ -137,7 +137,7 @@ def band_limited_floor(values, rate_hz: float, cutoff_hz: float, order: int = 4)
 def effective_fraction(noise) -> float:
     """n_eff / n of a sample (identify.uncertainty.effective_sample_count): 1 for white noise, lower when
     filtering correlates it."""
-    from ..identify.uncertainty import effective_sample_count
+    from ..numerics import effective_sample_count
 
     x = np.asarray(noise, dtype=float)
     if x.size < 3:

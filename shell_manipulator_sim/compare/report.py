@@ -59,7 +59,7 @@ class ComparisonReport:
         return out
 
     def to_json(self) -> str:
-        from ..commands._common import to_json
+        from ..jsonio import to_json
 
         return to_json(self.to_dict())
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .problem import AREA_ROD_ERROR, AREA_RODLESS_ERROR, MASS, OFFSET, FitProblem
+from ..numerics import effective_sample_count  # noqa: F401 (re-exported)
 
 MAX_RELATIVE_ERROR = 0.5          # sigma / |value| above this: the data cannot pin the parameter down
 EIGEN_FLOOR = 1e-12               # relative floor of the information matrix's eigenvalues
@@ -47,23 +48,6 @@ def _jacobian(problem: FitProblem, u: np.ndarray, step: float) -> np.ndarray:
         up[d], down[d] = hi, lo
         cols.append((problem.residuals(up) - problem.residuals(down)) / (hi - lo))
     return np.column_stack(cols)
-
-
-def effective_sample_count(residuals: np.ndarray, max_lag: int = 5000) -> float:
-    """N / tau with the integrated autocorrelation time tau = 1 + 2 sum rho_k, summed until rho_k first
-    drops below 0.05 (Sokal's window). Filtered, oversampled residuals are far from independent."""
-    r = residuals - residuals.mean()
-    n = r.size
-    denom = float(np.dot(r, r))
-    if n < 3 or denom == 0.0:
-        return float(n)
-    size = 1 << int(np.ceil(np.log2(2 * n)))
-    spec = np.fft.rfft(r, size)
-    acf = np.fft.irfft(spec * np.conj(spec), size)[: min(max_lag, n)] / denom
-    below = np.nonzero(acf < 0.05)[0]
-    window = int(below[0]) if below.size else acf.size
-    tau = max(1.0, 1.0 + 2.0 * float(np.sum(acf[1:window])))
-    return n / tau
 
 
 def estimate_uncertainty(problem: FitProblem, u: np.ndarray, step: float = 1e-4) -> Uncertainty:

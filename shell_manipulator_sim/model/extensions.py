@@ -164,38 +164,3 @@ def pressure_effect_reference(params: "RigParams") -> float:
 
 def enabled_extensions(params: "RigParams") -> list[str]:
     return [name for name, ext in params.extensions.items() if ext.enabled]
-
-
-def apply_parameter_extensions(params: "RigParams") -> "RigParams":
-    """Fold enabled `parameter`-kind extensions into the rig parameters they change.
-
-    The folded extensions are removed from the result's `extensions`, so applying twice changes nothing.
-    """
-    from ..params import replace_params
-    from ..typed_config import to_plain
-
-    overrides: dict[str, object] = {}
-    folded: list[str] = []
-    for name in enabled_extensions(params):
-        spec = EXTENSIONS[name]
-        if spec.kind != "parameter":
-            continue
-        (parameter,) = spec.parameters
-        value = extension_parameter(params, name, parameter.key)
-        current = _get(params, spec.target)
-        if spec.operation == "scale":
-            new = [c * value for c in current] if isinstance(current, tuple) else current * value
-        else:
-            new = value
-        overrides[spec.target] = new
-        folded.append(name)
-    if not overrides:
-        return params
-    overrides["extensions"] = {k: v for k, v in to_plain(params.extensions).items() if k not in folded}
-    return replace_params(params, overrides)
-
-
-def _get(obj: object, dotted: str):
-    for part in dotted.split("."):
-        obj = getattr(obj, part)
-    return obj

@@ -282,7 +282,7 @@ def _load_compiled(integrator) -> None:
 def simulate(params, duration: float | None = None, pressure_input: PressureInput | None = None,
              output_rate: float | None = None, perturbation=None) -> SimulationResult:
     """Run the model from t = 0 to `duration` (default params.motion.duration); `perturbation`: an ensemble
-    member (model/ensemble.py), None the nominal run."""
+    member (studies/ensemble.py), None the nominal run."""
     duration = float(params.motion.duration if duration is None else duration)
     if not duration > 0:
         raise ConfigError("parameters", "duration", f"must be > 0, got {duration}")
@@ -309,7 +309,7 @@ def summary(result: SimulationResult) -> dict:
 def write_simulation_bag(path: str | Path, result: SimulationResult, clock: bool = False,
                          storage: str = "mcap", custom_data: dict[str, str] | None = None) -> dict[str, int]:
     """All sim topics with signals (one message per output sample); returns messages per topic.
-    `custom_data`: keys of the bag metadata (e.g. model.replay.TIME_BASE_KEY)."""
+    `custom_data`: keys of the bag metadata (e.g. measure.replay.TIME_BASE_KEY)."""
     from ..io.bags import SignalBagWriter
     from ..topics import load_topics
 

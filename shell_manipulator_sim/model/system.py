@@ -103,7 +103,7 @@ from . import flexible_frame as ff  # noqa: E402
 from . import frame as fr  # noqa: E402
 from . import hydraulics as hy  # noqa: E402
 from . import reference as rf  # noqa: E402
-from .extensions import apply_parameter_extensions  # noqa: E402
+from ..params import apply_parameter_extensions  # noqa: E402
 from .friction import N_FRICTION_STATES, friction_rhs, friction_vector, initial_friction_state  # noqa: E402
 
 ACCELERATION_FILTER_TIME = 2e-3     # s, tau_a of the piston-acceleration estimate for friction

@@ -708,7 +708,7 @@ class ComparisonNode(ManagedNode):
                 self._emit(c, c.aligner.finish())
 
     def write_report(self) -> list[str]:
-        from ..commands._common import to_json
+        from ..jsonio import to_json
 
         if not self.report_path and not self.csv_path:
             return []

@@ -339,7 +339,7 @@ class FrictionIdentificationNode(ManagedNode):
 
         log = self.get_logger()
         if self.out_path:
-            from ..commands.identify_friction import write_params_file
+            from ..identify.params_file import write_params_file
 
             write_params_file(Path(self.out_path), self.params, result, self.rig_source)
         array = DiagnosticArray()

@@ -219,7 +219,7 @@ def load_run_params(params_file: str, overrides: Sequence[str], drive_mode: str)
 
 def input_corrections(params) -> dict[str, Any]:
     """Sensor-side extensions of the parameter file on the driving pressures (signal -> MeasurementEffect)."""
-    from ..refine.measurement import sensor_effects
+    from ..measure.transforms import sensor_effects
 
     return {k: v for k, v in sensor_effects(params).items() if k in INPUT_SIGNALS}
 
@@ -227,7 +227,7 @@ def input_corrections(params) -> dict[str, Any]:
 def output_corrections(params) -> dict[str, Any]:
     """Sensor-side extensions of the parameter file on every model output (signal -> MeasurementEffect):
     published sim signals read as the rig's sensors would record them (refine.measurement.measured_view)."""
-    from ..refine.measurement import sensor_effects
+    from ..measure.transforms import sensor_effects
 
     return sensor_effects(params)
 
@@ -553,7 +553,7 @@ class SimulatorNode(ManagedNode):
             self.input_topics.append(spec)
 
     def _input_callback(self, channel: str, key: str, decoder: RawDecoder):
-        from ..refine.measurement import true_reading
+        from ..measure.transforms import true_reading
         from ..rig.sensors import NEUTRAL
 
         correction = self.corrections.get(key, NEUTRAL)
@@ -812,7 +812,7 @@ class SimulatorNode(ManagedNode):
 
     def _settle_origin(self) -> None:
         """The run's time origin once both pressures have a first sample (model.replay's rule)."""
-        from ..model.replay import pressure_time_origin
+        from ..measure.replay import pressure_time_origin
 
         first = pressure_time_origin(self.first_raw["a"], self.first_raw["b"])
         log = self.get_logger()
@@ -874,7 +874,7 @@ class SimulatorNode(ManagedNode):
             if not out.gain_offset:
                 columns = [signals[k].tolist() for k in out.keys]
             else:
-                from ..refine.measurement import sensor_gain_offset
+                from ..measure.transforms import sensor_gain_offset
 
                 columns = [sensor_gain_offset(signals[k], e).tolist() for k, e in zip(out.keys, out.sensors)]
             publish, encode, every, delay_ns = out.publisher.publish, out.encoder.encode, out.every, out.delay_ns

@@ -30,7 +30,7 @@ def __getattr__(name: str):
 
         return SessionSignals
     if name == "measured_view":
-        from .measurement import measured_view
+        from ..measure.transforms import measured_view
 
         return measured_view
     raise AttributeError(name)

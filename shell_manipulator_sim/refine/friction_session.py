@@ -39,7 +39,7 @@ from ..model.extensions import extension_parameter
 from ..rig.sensors import NEUTRAL
 from .effects import RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, extended_params, \
     model_effects
-from .measurement import to_measured, to_true, transforms
+from ..measure.transforms import to_measured, to_true, transforms
 from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, read_source, source_name
 
 SIGNAL = "cylinder_friction"         # the compared signal of a linear bench (a rotary one: actuator_friction)

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import DataError
 from ..rig.sensors import NEUTRAL
 from .effects import Candidate, Effect, candidate, enabled_sensor_effects, extended_params, model_effects
-from .measurement import to_measured, to_true, transforms
+from ..measure.transforms import to_measured, to_true, transforms
 from .session import FIT, HOLDOUT, LUFFING, Record, SessionModel, read_source, source_name
 
 DRIVES = ("pressure", "valve")

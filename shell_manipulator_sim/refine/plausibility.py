@@ -152,7 +152,7 @@ def annotate(fits, model, state, scorer) -> None:
 
 def choose(fits) -> tuple[object | None, list[str]]:
     """(the candidate to select or None, lines saying why) (module text)."""
-    from .search import BIC_MARGIN, HOLDOUT_MARGIN
+    from .selection import BIC_MARGIN, HOLDOUT_MARGIN
 
     lines = []
     eligible = [f for f in fits if f.eligible()]

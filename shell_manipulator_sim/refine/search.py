@@ -54,10 +54,9 @@ import numpy as np
 
 from .effects import Candidate, Effect
 from .session import FIT, HOLDOUT, Record, SessionModel
+from .selection import BIC_MARGIN, HOLDOUT_MARGIN, model_rejects  # noqa: F401 (the rules, re-exported)
 
-BIC_MARGIN = 20.0
 REJECTED_RESIDUAL = 10.0       # normalised residual of every sample where the model rejects the parameters
-HOLDOUT_MARGIN = 0.02
 SKIP_FRACTION = 2e-3           # a candidate must remove this share of the normalised squared residual
 SCAN_POINTS = 13
 STOP_FACTOR = 2.0
@@ -240,15 +239,6 @@ class State:
 def _normalised(ev: Evaluation, weights: Mapping[str, float]) -> np.ndarray:
     parts = [np.sqrt(weights[s]) * v for s, v in ev.residual_vector(FIT).items()]
     return np.concatenate(parts) if parts else np.zeros(0)
-
-
-def model_rejects():
-    """The errors that mean "the model cannot be run with these values": a parameter combination the rig file's
-    validation rejects (ConfigError, e.g. friction K_f v_b^e >= 1 while K_f and v_b are fitted together), a
-    diverging simulation, a non-physical value (ValueError)."""
-    from ..errors import ConfigError, SimulationError
-
-    return (ConfigError, SimulationError)
 
 
 def rejected_vector(size: int) -> np.ndarray:

@@ -117,7 +117,7 @@ def model_extensions(effects: tuple[InjectedEffect, ...]) -> dict[str, dict]:
 
 def apply_to_params(params, effects: tuple[InjectedEffect, ...]):
     """Rig parameters with the physics/parameter effects switched on (parameter kinds folded in)."""
-    from ..model.extensions import apply_parameter_extensions
+    from ..params import apply_parameter_extensions
     from ..params import replace_params
     from ..typed_config import to_plain
 

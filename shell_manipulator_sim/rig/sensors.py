@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 import zlib
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,32 +30,9 @@ from ..io.bags import Series
 from ..topics import load_topics
 from .config import Daq, Encoder, Laser, PressureTransducer, Sensors, StrainBridge
 
-# names and meanings of the measurement extensions (model/extensions.py)
-SENSOR_DELAY = "sensor_delay"
-SENSOR_SCALE = "sensor_scale"
-MEASUREMENT_OFFSET = "measurement_offset"
-MEASUREMENT_EFFECTS = (SENSOR_DELAY, SENSOR_SCALE, MEASUREMENT_OFFSET)
-
-
-@dataclass(frozen=True)
-class MeasurementEffect:
-    """Sensor-side effects on one channel (neutral values: delay 0, scale 1, offset 0)."""
-
-    delay: float = 0.0
-    scale: float = 1.0
-    offset: float = 0.0
-
-    def combined(self, name: str, magnitude: float) -> "MeasurementEffect":
-        if name == SENSOR_DELAY:
-            return MeasurementEffect(self.delay + magnitude, self.scale, self.offset)
-        if name == SENSOR_SCALE:
-            return MeasurementEffect(self.delay, self.scale * magnitude, self.offset)
-        if name == MEASUREMENT_OFFSET:
-            return MeasurementEffect(self.delay, self.scale, self.offset + magnitude)
-        raise KeyError(name)
-
-
-NEUTRAL = MeasurementEffect()
+# the sensor-side effects (delay, scale, offset of a channel) are the measurement layer's
+from ..measure.transforms import (MEASUREMENT_EFFECTS, MEASUREMENT_OFFSET, NEUTRAL, SENSOR_DELAY,  # noqa: F401
+                                  SENSOR_SCALE, MeasurementEffect)
 
 
 def quantise(values: np.ndarray, step: float, origin: float = 0.0) -> np.ndarray:

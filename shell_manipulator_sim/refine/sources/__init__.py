@@ -14,17 +14,7 @@ report). `propose_all` asks every source.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
-from ..effects import Candidate
-
-
-@dataclass
-class Proposal:
-    source: str
-    candidates: list[Candidate] = field(default_factory=list)
-    report: dict = field(default_factory=dict)       # JSON-ready: what the source found
-    notes: list[str] = field(default_factory=list)   # one line each, for the text report
+from .proposal import Proposal  # noqa: F401 (what every source returns)
 
 
 def propose_all(model, state, context) -> list[Proposal]:

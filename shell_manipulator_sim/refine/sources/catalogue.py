@@ -4,7 +4,7 @@ luffing sessions joint damping, clearance, support stiffness and the valve dead 
 from __future__ import annotations
 
 from ..effects import CATALOGUE
-from . import Proposal
+from .proposal import Proposal
 
 
 def propose(model, state, context) -> Proposal:

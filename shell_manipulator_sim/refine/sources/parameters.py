@@ -31,7 +31,7 @@ import numpy as np
 
 from ..effects import PARAMETER, Candidate, Dimension, Effect
 from ..session import FIT
-from . import Proposal
+from .proposal import Proposal
 
 TOP = 4                    # parameters fitted nonlinearly per round
 PRECHECK = 10              # parameters whose linearised estimate is evaluated with the model first
@@ -206,7 +206,7 @@ def _residual_stack(records, signals, floors) -> np.ndarray:
 
 
 def compute_screen(model, state, floors: Mapping[str, float], progress=None) -> Screen:
-    from ..search import model_rejects
+    from ..selection import model_rejects
 
     specs = list(model.parameter_space())
     base = _stack(state.evaluation.fit, model.signals, floors)
@@ -273,7 +273,7 @@ def linearised(screen: Screen, residual: np.ndarray) -> list[dict]:
 def _checked(model, state, context, spec: ParameterSpec, coordinates, floors, halves: bool = True
              ) -> tuple[float, float]:
     """(normalised cost, value) of the best of the given coordinates (and half of each), by the model."""
-    from ..search import model_rejects
+    from ..selection import model_rejects
 
     best = (math.inf, spec.value)
     points = [f * c for c in coordinates for f in ((1.0, 0.5) if halves else (1.0,))]

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..effects import RESIDUAL_MODEL, Candidate, Dimension
 from ..session import FIT
-from . import Proposal
+from .proposal import Proposal
 
 MAX_TERMS = 6
 MIN_CONTRIBUTION = 0.5

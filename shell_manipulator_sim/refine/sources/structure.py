@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..effects import STRUCTURE, Candidate, Dimension
-from . import Proposal
+from .proposal import Proposal
 
 
 @dataclass(frozen=True)

@@ -17,22 +17,56 @@ of the whole message).
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..rig.sensors import NEUTRAL, MeasurementEffect
-from .effects import Effect, enabled_sensor_effects
+from ..model.extensions import EXTENSIONS
+
+# names and meanings of the measurement extensions (model/extensions.py)
+SENSOR_DELAY = "sensor_delay"
+SENSOR_SCALE = "sensor_scale"
+MEASUREMENT_OFFSET = "measurement_offset"
+MEASUREMENT_EFFECTS = (SENSOR_DELAY, SENSOR_SCALE, MEASUREMENT_OFFSET)
+
+
+@dataclass(frozen=True)
+class MeasurementEffect:
+    """Sensor-side effects on one channel (neutral values: delay 0, scale 1, offset 0)."""
+
+    delay: float = 0.0
+    scale: float = 1.0
+    offset: float = 0.0
+
+    def combined(self, name: str, magnitude: float) -> "MeasurementEffect":
+        if name == SENSOR_DELAY:
+            return MeasurementEffect(self.delay + magnitude, self.scale, self.offset)
+        if name == SENSOR_SCALE:
+            return MeasurementEffect(self.delay, self.scale * magnitude, self.offset)
+        if name == MEASUREMENT_OFFSET:
+            return MeasurementEffect(self.delay, self.scale, self.offset + magnitude)
+        raise KeyError(name)
+
+
+NEUTRAL = MeasurementEffect()
 
 
 def sensor_effects(params) -> dict[str, MeasurementEffect]:
     """Per signal: the combined sensor-side extensions enabled in a parameter file ({} when none is)."""
-    if not any(e.enabled for e in params.extensions.values()):
-        return {}
-    return transforms(enabled_sensor_effects(params))
+    out: dict[str, MeasurementEffect] = {}
+    for name, ext in params.extensions.items():
+        spec = EXTENSIONS[name]
+        if not ext.enabled or spec.kind != "measurement":
+            continue
+        (parameter,) = spec.parameters
+        value = float(ext.parameters.get(parameter.key, parameter.neutral))
+        out[ext.signal] = out.get(ext.signal, NEUTRAL).combined(name, value)
+    return out
 
 
-def transforms(effects: Iterable[Effect]) -> dict[str, MeasurementEffect]:
-    """Per signal: the combined (delay, scale, offset) of the sensor-side effects on it."""
+def transforms(effects: Iterable) -> dict[str, MeasurementEffect]:
+    """Per signal: the combined (delay, scale, offset) of sensor-side effects (refine's Effect records: name,
+    kind, spec, signal, value(key))."""
     out: dict[str, MeasurementEffect] = {}
     for e in effects:
         if e.kind != "measurement":

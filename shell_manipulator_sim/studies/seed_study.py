@@ -1,7 +1,7 @@
 """The seed's reported figures beside ours (`shell-manipulator study seed`, issue 18).
 
     result = run_seed_study(params)                        # the seed's cases, one run each
-    result = run_seed_study(params, members=8, map_function=dask_map)   # ensembles (model/ensemble.py)
+    result = run_seed_study(params, members=8, map_function=dask_map)   # ensembles (studies/ensemble.py)
     result.rows()            # one row per figure the seed states: seed value, ours, ensemble range, verdict
     result.plot(directory)   # figures after the seed's Figs. 16-23
 
@@ -18,7 +18,7 @@ friction; ours is on the emulated clean friction session (`bags/friction_id_clea
 identification machinery, not the model.
 
 Chaotic figures (impact peaks, contact onsets) move between runs that differ in the last bit; with
-`members > 1` every case runs as an ensemble (model/ensemble.py: member 0 the nominal run, the others from
+`members > 1` every case runs as an ensemble (studies/ensemble.py: member 0 the nominal run, the others from
 initial states perturbed at the integration tolerance) and each figure is reported as the nominal value, the
 median and the 5-95 % range; claims as the fraction of members in which they hold. Figures of several cases
 (errors against the design case) pair the members by index.
@@ -127,7 +127,7 @@ class CaseRecord:
 def run_seed_case(case: SeedCase, perturbation=None) -> CaseRecord:
     """Simulate one case (module level, picklable); `perturbation`: an ensemble member (None: nominal)."""
     from ..params import params_from_dict
-    from .simulation import PressureInput, simulate
+    from ..model.simulation import PressureInput, simulate
 
     params = params_from_dict(case.parameters, f"seed study case {case.name}")
     inputs = PressureInput(*case.pressures) if case.pressures is not None else None
@@ -355,7 +355,7 @@ def contact_stiffness_check(params, deltas=(2e-6, 5e-6, 1e-5, 2e-5, 5e-5)) -> di
     Hertz/Lankarani-Nikravesh law without L): our conformal law at L = 10 mm over LN for a Ref. [2]-like
     joint (R_B = 10 mm, R_J = 9.5 mm, the Flores slider-crank pin; model-reference §2.2 / §8)."""
     from ..params import replace_params
-    from . import contact as ct
+    from ..model import contact as ct
 
     joint = {"joints.journal_radius": 9.5e-3, "joints.radial_clearance": 0.5e-3, "joints.contact_length": 10e-3}
     ratios = []
@@ -479,7 +479,7 @@ class SeedStudyResult:
 
     def plot(self, directory: str | Path) -> list[Path]:
         """Figures after the seed's Figs. 16-19 (loci, force components) and 20-23 (studies), nominal runs."""
-        from . import studies as st
+        from . import parameter_studies as st
 
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
@@ -555,7 +555,7 @@ def run_seed_study(params, members: int = 1, map_function: Callable[[Callable, I
     else:
         ens = _ensemble_module()
         if ens is None:
-            raise ConfigError("--ensemble", str(members), "needs model/ensemble.py (issue 17), not installed here")
+            raise ConfigError("--ensemble", str(members), "needs studies/ensemble.py (issue 17), not installed here")
         records = ens.run_ensemble(run_seed_case, cases, members, seed=seed, map_function=map_function)
     names = [c.name for c in cases]
     figures = [member_figures({n: records[i][m] for i, n in enumerate(names)}) for m in range(members)]
@@ -623,7 +623,7 @@ def _finish(fig, title: str, path: Path) -> Path:
     """Title, layout, write and close a figure; its path."""
     import matplotlib.pyplot as plt
 
-    from .studies import _save
+    from .parameter_studies import _save
 
     fig.suptitle(title)
     fig.tight_layout()

@@ -66,7 +66,7 @@ def replay_pressures(params, p_a, p_b, duration: float | None = None, output_rat
     pressures drive the model, refine.measurement.true_pressure_input)."""
     import math
 
-    from .simulation import simulate
+    from ..model.simulation import simulate
 
     t0, t1 = pressure_span(p_a, p_b, where)
     span = t1 - t0
@@ -87,7 +87,7 @@ def pressure_drive(params, p_a, p_b, where: str = "pressures"):
     """(PressureInput on model time, t0, t1): the measured pressures as the model's drive under the one
     time-origin rule (model time 0 at t0, where both are first measured; the input ends at t1), a parameter
     file's sensor-side extensions on the pressures undone."""
-    from ..refine.measurement import true_pressure_input
+    from ..measure.transforms import true_pressure_input
 
     t0, t1 = pressure_span(p_a, p_b, where)
     return true_pressure_input(params, p_a, p_b, t0), t0, t1

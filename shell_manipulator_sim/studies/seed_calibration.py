@@ -13,7 +13,7 @@ from 0.7 s and the left joint's permanent contact after actuation. Cost: the sum
 peaks, hinge terms for the claims (`residuals`).
 
 Chaotic figures are ensemble medians: each case runs `members` times (member 0 nominal, the others perturbed:
-model/ensemble.py's Perturbation when that module exists, else the first step size scaled, which changes the
+studies/ensemble.py's Perturbation when that module exists, else the first step size scaled, which changes the
 step sequence from the start and is enough to decorrelate the impacts). All (parameter set, case, member)
 tasks of a population go through one map (serial, or Dask with `parallel.case_mapper`); results are cached
 per task in `cache_dir` (JSON, keyed by the parameters), so an interrupted or repeated calibration costs
@@ -138,7 +138,7 @@ def run_task(task: RunTask) -> dict:
     from ..errors import ConfigError
     from ..params import params_from_dict
     from ..solver.rkf45 import SimulationError
-    from .simulation import simulate
+    from ..model.simulation import simulate
 
     try:
         params = params_from_dict(task.parameters, "seed calibration")

@@ -12,7 +12,7 @@ Each value is an independent case (`StudyCase`: plain parameters, picklable), ru
 Dask/executor map). The design value (clearance 0.025 mm; support stiffness 6.4e7 N/m) is the reference of
 the errors; it is run as an extra case when it is not among the values.
 
-Ensembles (`members` > 1, model/ensemble.py): every case runs as `members` members perturbed at the level of
+Ensembles (`members` > 1, studies/ensemble.py): every case runs as `members` members perturbed at the level of
 the integration tolerance (member 0 the nominal run), all through the one map. The nominal runs give the
 plain fields of the table (and the reference of the tip errors: the design case's own members then show the
 chaotic noise floor of the errors); every figure of a row gets its median and 5-95 % range over the members
@@ -131,9 +131,9 @@ def study_cases(study: str, values: Sequence[float] | None, params, duration: fl
 
 def run_case(case: StudyCase, perturbation=None) -> CaseResult:
     """Simulate one case (module level and picklable: a map over cases can run anywhere); `perturbation`: an
-    ensemble member (model/ensemble.py), None the nominal run."""
+    ensemble member (studies/ensemble.py), None the nominal run."""
     from ..params import params_from_dict
-    from .simulation import PressureInput, simulate
+    from ..model.simulation import PressureInput, simulate
 
     params = params_from_dict(case.parameters, f"study {case.study} = {case.value:g}")
     inputs = PressureInput(*case.pressures) if case.pressures is not None else None
@@ -373,7 +373,7 @@ def run_study(study: str, values: Sequence[float] | None, params, duration: floa
               map_function: Callable[[Callable, Iterable], Iterable] = map, members: int = 1,
               ensemble_seed: int = 0) -> StudyResult:
     """Run the cases of a study through `map_function` (independent: any map will do) and collect them;
-    `members` > 1: each case as an ensemble of that many members (model/ensemble.py), all through the map."""
+    `members` > 1: each case as an ensemble of that many members (studies/ensemble.py), all through the map."""
     from . import ensemble as en
 
     spec = _spec(study)
