@@ -44,8 +44,26 @@ def type_checking_nodes(tree: ast.AST) -> set[int]:
     return skip
 
 
+def bound_names(path: Path) -> set[str]:
+    """Names a module binds at its top level (definitions, assignments, imports, and `__all__`: a package
+    whose module `__getattr__` resolves them lazily lists them there)."""
+    names: set[str] = set()
+    for node in ast.parse(path.read_text(), str(path)).body:
+        if isinstance(node, ast.Assign) and any(getattr(tgt, "id", "") == "__all__" for tgt in node.targets):
+            names.update(ast.literal_eval(node.value))
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names.update((a.asname or a.name).split(".")[0] for a in node.names)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names.update(n.id for tgt in targets for n in ast.walk(tgt) if isinstance(n, ast.Name))
+    return names
+
+
 def import_graph() -> dict[str, set[str]]:
-    """module -> the project modules it imports (at module level or inside functions)."""
+    """module -> the project modules it imports (at module level or inside functions). A name imported from a
+    package must be one of its modules or bound in its __init__ (a moved module leaves no stale import)."""
     files = {module_name(p): p for p in (ROOT / PACKAGE).rglob("*.py")}
     graph: dict[str, set[str]] = {}
     for name, path in files.items():
@@ -68,6 +86,11 @@ def import_graph() -> dict[str, set[str]]:
                     module = node.module or ""
                 if module.split(".")[0] == PACKAGE:
                     found = [f"{module}.{a.name}" if f"{module}.{a.name}" in files else module for a in node.names]
+                    source = files.get(module)
+                    if source is not None and source.name == "__init__.py":
+                        missing = [a.name for a in node.names if f"{module}.{a.name}" not in files
+                                   and a.name != "*" and a.name not in bound_names(source)]
+                        assert not missing, f"{name} imports {missing} from {module}, which has no such module or name"
             for target in found:
                 while target not in files and "." in target:
                     target = target.rsplit(".", 1)[0]

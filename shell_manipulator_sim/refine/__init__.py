@@ -9,10 +9,11 @@
 Modules: session (records, kinds, the session-model interface), friction_session / luffing_session (the model
 run with a session's inputs; their parameters, switches, regressors, noise floors), effects (effects and
 candidates of every source), sources/ (catalogue, parameters, structure, residual_model: who proposes what),
-measurement (sensor-side extensions both ways), diagnostics (what the residual depends on), adequacy (the
+selection (the selection rules), diagnostics (what the residual depends on), adequacy (the
 residual against its noise floor: the verdict), plausibility (sizes, excitation, sensor against physics, the
 choice), search (one fit, score, rank, select loop over all sources), core (the entry point, result, extended
-parameter file), plots (report figures).
+parameter file), plots (report figures). The sensor-side extensions both ways are the measurement layer's
+(measure/transforms.py; `measured_view` re-exported here).
 """
 from __future__ import annotations
 
