@@ -189,7 +189,7 @@ def test_jump_back_restarts_alignment(ros, tmp_path):
 
 
 def test_sample_window_keeps_the_latest_span():
-    from shell_manipulator_sim.nodes.comparison import SampleWindow
+    from shell_manipulator_sim.live.comparison import SampleWindow
 
     window = SampleWindow(span=2.0)
     t = np.arange(20000) * 1e-3
@@ -238,11 +238,12 @@ def test_raw_decoder_matches_the_message_fields():
     from rclpy.serialization import deserialize_message
 
     from shell_manipulator_sim.io.bags import default_message, typestore
-    from shell_manipulator_sim.nodes._common import RawDecoder, RawEncoder, message_class
+    from shell_manipulator_sim.live.cdr import RawEncoder
+    from shell_manipulator_sim.nodes._common import message_class, raw_decoder
 
     ts = typestore()
     topic = CATALOG.topic("rig", "hub_joint")
-    decoder = RawDecoder(topic.msg_type, list(topic.signals.values()), message_class(topic.msg_type))
+    decoder = raw_decoder(topic.msg_type, list(topic.signals.values()), message_class(topic.msg_type))
     cases = []
     for names, position, velocity, little in ((["luffing_hub"], [0.25], [], True),
                                               (["luffing_hub"], [0.5], [-1.5], True),
@@ -268,7 +269,7 @@ def test_batch_encoder_gives_the_multiarray_rclpy_and_rosbags_read():
     """Rows of a batch message, as rclpy and rosbags deserialise them, for 0, 1 and an odd number of rows (the
     float64 data must be 8-aligned whatever the label lengths)."""
     from shell_manipulator_sim.io.bags import typestore
-    from shell_manipulator_sim.nodes._common import SampleBatchEncoder
+    from shell_manipulator_sim.live.cdr import SampleBatchEncoder
 
     rng = np.random.default_rng(3)
     for columns in (("stamp_s", "error", "sim", "rig"), ("t", "value")):

@@ -435,7 +435,7 @@ def test_sensor_extensions_shape_the_published_outputs():
     import logging
 
     from shell_manipulator_sim.model.simulation import SIGNAL_COLUMNS
-    from shell_manipulator_sim.nodes.simulator import apply_output_corrections, output_corrections, output_topics
+    from shell_manipulator_sim.live.outputs import apply_output_corrections, output_corrections, output_topics
     from shell_manipulator_sim.params import load_params
     from shell_manipulator_sim.topics import load_topics
 

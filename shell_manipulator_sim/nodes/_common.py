@@ -11,17 +11,14 @@ when the context is shut down (measured: it hangs at 100 % CPU).
 from __future__ import annotations
 
 import importlib
-import math
 import os
 import signal
-import struct
 import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-import numpy as np
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
@@ -34,14 +31,12 @@ from rclpy.task import Future
 from rclpy.type_support import check_is_valid_msg_type
 
 from ..errors import UserError
+from ..live.cdr import RawDecoder
+from ..live.config import NodeConfigError, coerce_value, positive_value
 
 EXIT_OK = 0
 EXIT_USER_ERROR = UserError.exit_code
 EXIT_FAILURE = 1
-
-
-class NodeConfigError(UserError):
-    """A node parameter is missing or invalid; the message names the parameter (the log line names the node)."""
 
 
 # ------------------------------------------------------------------------------------------- messages
@@ -68,193 +63,16 @@ def required_message_class(type_name: str, topic: str) -> type:
     return cls
 
 
-def stamp_of(msg: Any) -> float:
-    """Header stamp in seconds, with the same float operations as io.bags.stamp_seconds."""
-    stamp = msg.header.stamp
-    return stamp.sec + stamp.nanosec * 1e-9
+def raw_decoder(msg_type: str, signals: Sequence[Any], cls: type) -> RawDecoder:
+    """A RawDecoder whose other layouts (big-endian CDR, ...) rclpy deserialises into `cls`."""
+    from rclpy.serialization import deserialize_message
 
-
-# ------------------------------------------------------------------------------------- raw CDR access
-_STRUCT_CODES = {"float64": "d", "float32": "f", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H",
-                 "int32": "i", "uint32": "I", "int64": "q", "uint64": "Q", "bool": "?", "byte": "B", "char": "B",
-                 "octet": "B"}
-_STAMP = struct.Struct("<iI")
-_U32 = struct.Struct("<I")
-
-
-class RawDecoder:
-    """Header stamp and signal values straight from the CDR bytes of a raw subscription, without building a
-    message object (the cost that limits a Python subscriber at kHz rates).
-
-    The byte offsets come from the compare core's layout walk (io.fastread.message_layout) of the first
-    message of each length, and are re-used for every message whose string and sequence length words match;
-    any other message (big-endian, another layout) is deserialised by rclpy and read through the SignalSpec.
-    Stamps use the arithmetic of io.bags.stamp_seconds, values are the float64 of the field: the numbers are
-    those the offline bag reader gives. A signal whose sequence element is absent reads as nan.
-    """
-
-    def __init__(self, msg_type: str, signals: Sequence[Any], cls: type):
-        from ..io.bags import typestore
-        from ..io.fastread import flat_path
-
-        self.msg_type, self.signals, self.cls = msg_type, list(signals), cls
-        self.fielddefs = typestore().fielddefs
-        self.paths = [flat_path(s) for s in self.signals]
-        self._layouts: dict[int, tuple | None] = {}
-
-    def _layout(self, data: bytes) -> tuple | None:
-        from ..io.fastread import message_layout
-
-        try:
-            layout = message_layout(self.fielddefs, self.msg_type, data)
-        except Exception:  # not little-endian CDR, or not this type: no fast path for this length
-            return None
-        if layout.leaves.get(("header", "stamp", "sec"), (None,))[0] != 4:
-            return None
-        readers = []
-        for path in self.paths:
-            leaf = layout.leaves.get(path)
-            readers.append(None if leaf is None else (struct.Struct("<" + _STRUCT_CODES[leaf[1]]), leaf[0]))
-        return tuple(layout.length_words), tuple(readers)
-
-    def decode(self, data: bytes) -> tuple[float, list[float]]:
-        """(t [s], values) of one message; values[i] is nan where signals[i] is absent."""
-        size = len(data)
-        try:
-            entry = self._layouts[size]
-        except KeyError:
-            entry = self._layouts[size] = self._layout(data)
-        if entry is not None and not self._matches(data, entry[0]):
-            entry = self._layout(data)     # same length, another layout: use (and keep) this one
-            if entry is not None:
-                self._layouts[size] = entry
-        if entry is None:
-            return self._decode_generic(data)
-        sec, nanosec = _STAMP.unpack_from(data, 4)
-        values = [math.nan if r is None else float(r[0].unpack_from(data, r[1])[0]) for r in entry[1]]
-        return sec + nanosec * 1e-9, values
-
-    @staticmethod
-    def _matches(data: bytes, words: tuple) -> bool:
-        if data[1] != 1:
-            return False
-        for offset, value in words:
-            if _U32.unpack_from(data, offset)[0] != value:
-                return False
-        return True
-
-    def _decode_generic(self, data: bytes) -> tuple[float, list[float]]:
-        from rclpy.serialization import deserialize_message
-
-        msg = deserialize_message(data, self.cls)
-        return stamp_of(msg), [s.read(msg) for s in self.signals]
-
-
-class RawEncoder:
-    """CDR bytes of a header-stamped message with a few numeric leaves set, from a template serialised once
-    (a raw publish costs a fraction of building and converting a message object)."""
-
-    def __init__(self, msg_type: str, frame_id: str, paths: Sequence[Sequence[tuple[str, int | None]]]):
-        from ..io.bags import default_message, typestore
-        from ..io.fastread import message_layout
-
-        ts = typestore()
-        msg = default_message(msg_type)
-        msg.header.frame_id = frame_id
-        self.template = bytes(ts.serialize_cdr(msg, msg_type))
-        layout = message_layout(ts.fielddefs, msg_type, self.template)
-        flat = [tuple(x for name, index in p for x in ((name,) if index is None else (name, index))) for p in paths]
-        self.fields = []
-        for path in flat:
-            offset, base = layout.leaves[path]
-            self.fields.append((struct.Struct("<" + _STRUCT_CODES[base]), offset))
-
-    def encode(self, t_ns: int, *values: float) -> bytes:
-        buf = bytearray(self.template)
-        _STAMP.pack_into(buf, 4, *divmod(t_ns, 1_000_000_000))
-        for (packer, offset), value in zip(self.fields, values):
-            packer.pack_into(buf, offset, value)
-        return bytes(buf)
-
-
-class SampleBatchEncoder:
-    """CDR bytes of a std_msgs/Float64MultiArray holding rows of equal-length columns: layout.dim =
-    [("sample", rows, rows * columns), (columns label, columns, columns)], data_offset 0, data row-major.
-
-    Written directly (little-endian CDR) because building a message object costs more than the numbers."""
-
-    ROW_LABEL = "sample"
-
-    def __init__(self, columns: Sequence[str]):
-        self.columns = tuple(columns)
-        self._label = ",".join(self.columns).encode()
-
-    @staticmethod
-    def _align(buf: bytearray, size: int) -> None:
-        while (len(buf) - 4) % size:    # CDR aligns from the end of the 4-byte encapsulation header
-            buf.append(0)
-
-    def encode(self, *columns: np.ndarray) -> bytes:
-        """One message from `columns` (1-D arrays of one length, in the order given to the constructor)."""
-        if len(columns) != len(self.columns):
-            raise ValueError(f"{len(columns)} columns given, {len(self.columns)} declared")
-        rows, width = len(columns[0]), len(columns)
-        buf = bytearray(b"\x00\x01\x00\x00")
-        buf += _U32.pack(2)
-        for label, size, stride in ((self.ROW_LABEL.encode(), rows, rows * width), (self._label, width, width)):
-            buf += _U32.pack(len(label) + 1) + label + b"\0"
-            self._align(buf, 4)
-            buf += struct.pack("<II", size, stride)
-        buf += struct.pack("<II", 0, rows * width)          # data_offset, then the length of data
-        if rows:                                            # the first float64 aligns (an empty array: no pad)
-            self._align(buf, 8)
-        table = np.empty((rows, width), dtype="<f8")
-        for j, column in enumerate(columns):
-            table[:, j] = column
-        buf += table.tobytes()
-        return bytes(buf)
+    return RawDecoder(msg_type, signals, lambda data: deserialize_message(data, cls))
 
 
 # ----------------------------------------------------------------------------------------- parameters
 _ARRAY_TYPES = {str: Parameter.Type.STRING_ARRAY, float: Parameter.Type.DOUBLE_ARRAY,
                 int: Parameter.Type.INTEGER_ARRAY, bool: Parameter.Type.BOOL_ARRAY}
-_TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string", list: "a list"}
-
-
-def _kind(value: Any) -> type:
-    for kind in (bool, int, float, str):
-        if isinstance(value, kind):
-            return kind
-    return list
-
-
-def coerce_value(name: str, value: Any, default: Any, element: type = str) -> Any:
-    """A given parameter value in the type of its default where the meaning is clear (an integer for a float
-    parameter, a whole float such as 10.0 for an integer one, an empty list of any type for a list), else a
-    NodeConfigError naming the parameter."""
-    want, got = _kind(default), _kind(value)
-    if want is got and want is not list:
-        return value
-    if want is float and got is int:
-        return float(value)
-    if want is int and got is float and math.isfinite(value) and float(value).is_integer():
-        return int(value)
-    if want is list and got is list:
-        items = list(value)
-        if not items:
-            return []
-        expected = element if not default else _kind(default[0])
-        out = []
-        for item in items:
-            try:
-                out.append(coerce_value(name, item, expected()))
-            except NodeConfigError:
-                raise NodeConfigError(f"parameter {name}={value!r}: give a list of "
-                                      f"{_TYPE_WORDS[expected].split(' ', 1)[-1]}s") from None
-        return out
-    raise NodeConfigError(f"parameter {name}={value!r}: must be {_TYPE_WORDS[want]}")
-
-
 def declare(node: Node, name: str, default: Any, description: str, *, element: type = str,
             any_type: bool = False, on_set: Callable[[Any], Any] | None = None) -> Any:
     """Declare a parameter and return its value.
@@ -302,14 +120,7 @@ def declare(node: Node, name: str, default: Any, description: str, *, element: t
 
 
 def positive(node: Node, name: str, value: float, allow_zero: bool = False) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise NodeConfigError(f"parameter {name}={value!r}: must be a number") from None
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise NodeConfigError(f"parameter {name}={value!r}: must be a finite number {bound}")
-    return value
+    return positive_value(name, value, allow_zero)
 
 
 def set_realtime_priority(priority: int) -> str | None:
@@ -345,23 +156,6 @@ def realtime_priority_parameter(node: Node, description: str) -> int:
             node.get_logger().warning(f"realtime_priority={value}: {problem}; running with ordinary scheduling")
             return 0
     return value
-
-
-class StampSequence:
-    """Header stamps of a state topic that is published on change (status, statistics): never repeated nor
-    going back; a change at an unchanged time is stamped 1 ns after the previous message."""
-
-    def __init__(self) -> None:
-        self.last_ns = -1
-
-    def next(self, stamp_ns: int) -> int:
-        if self.last_ns >= 0 and stamp_ns <= self.last_ns:
-            stamp_ns = self.last_ns + 1
-        self.last_ns = stamp_ns
-        return stamp_ns
-
-    def reset(self) -> None:
-        self.last_ns = -1
 
 
 def steady_clock():
@@ -495,17 +289,6 @@ class QosWatch:
 
 
 # ----------------------------------------------------------------------------------------------- nodes
-def status_value(value: Any) -> str:
-    """A diagnostic KeyValue's text: floats round-trip (repr), NaN as nan, booleans as YAML does, None empty."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return "nan" if value != value else repr(value)
-    if value is None:
-        return ""
-    return str(value)
-
-
 def wait_for_acks(node: Node, publishers: Sequence[Any], timeout: float) -> None:
     """Before a node ends: let every reliable subscriber acknowledge what was published (at most `timeout` s in
     all; 0 = don't wait), or log which topic did not."""

@@ -44,8 +44,10 @@ import numpy as np
 
 from ..errors import UserError
 from ..topics import TopicCatalog, load_topics
-from ._common import (EXIT_FAILURE, EXIT_OK, EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, declare,
-                      positive, qos_profile_parameter, required_message_class, run_node, status_value, steady_clock,
+from ..live.cdr import RawDecoder
+from ..live.diagnostics import status_value
+from ._common import (EXIT_FAILURE, EXIT_OK, EXIT_USER_ERROR, ManagedNode, NodeConfigError, declare, positive,
+                      qos_profile_parameter, raw_decoder, required_message_class, run_node, steady_clock,
                       subscription_qos, wrong_publisher_types)
 
 NODE_NAME = "friction_identification"
@@ -140,7 +142,7 @@ class FrictionIdentificationNode(ManagedNode):
         from ..identify.data import load_identification_data, required_signals
         from ..identify.fit import DEFAULT_RIG_TERMS, METHODS, MODEL_PARAMETERS, differentiator_for, resolve_method
         from ..identify.rig_terms import load_rig_terms
-        from .simulator import load_node_params
+        from ..live.config import load_node_params
 
         self.catalog = catalog or load_topics()
         self.bag_path = str(declare(self, "bag_path", "", "rosbag2 with the rig signals"))
@@ -225,7 +227,7 @@ class FrictionIdentificationNode(ManagedNode):
         self._expected = {}
         for name, (topic, members) in by_topic.items():
             cls = required_message_class(topic.msg_type, name)
-            decoder = RawDecoder(topic.msg_type, [s for _, s in members], cls)
+            decoder = raw_decoder(topic.msg_type, [s for _, s in members], cls)
             keys = [k for k, _ in members]
             self._live_subscriptions.append(self.create_subscription(
                 cls, self.topic_name(name), self._callback(self.resolved_name(name), keys, decoder),

@@ -75,258 +75,29 @@ from __future__ import annotations
 import gc
 import math
 import os
-import struct
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from ..errors import ConfigError, SimulationError, UserError
-from ..topics import TopicCatalog, TopicSpec, load_topics
-from ._common import (EXIT_FAILURE, EXIT_OK, EXIT_USER_ERROR, ManagedNode, NodeConfigError, RawDecoder, declare,
-                      positive, qos_profile_parameter, required_message_class, run_node, status_value, steady_clock,
+from ..errors import SimulationError, UserError
+from ..live.cdr import SEC_NS, encode_clock
+from ..live.config import flag_value, load_run_params, number_value, parse_publish_clock, parse_time_origin
+from ..live.diagnostics import status_value
+from ..live.outputs import apply_output_corrections, chunk_stamps, input_corrections, output_corrections, output_topics
+from ..live.pacing import ClockTicks, Pacer, RealTimeFactor
+from ..live.pressure_feed import PressureFeed, extend_input, time_origin_for
+from ..live.run_status import (DONE, FAILED, IDLE, NOT_MODELLED_RIGID, RUNNING, WAITING, StatusStamps, is_behind,
+                               model_values, status_summary)
+from ..topics import TopicCatalog, load_topics
+from ._common import (EXIT_FAILURE, EXIT_OK, EXIT_USER_ERROR, ManagedNode, NodeConfigError, declare, positive,
+                      qos_profile_parameter, raw_decoder, required_message_class, run_node, steady_clock,
                       subscription_qos, wait_for_acks, wrong_publisher_types)
 
 NODE_NAME = "simulator"
 DRIVE_MODES = ("valve", "pressure")
-INPUT_SIGNALS = ("pressure_rodless", "pressure_rod")
-
-IDLE, WAITING, RUNNING, DONE, FAILED = "idle", "waiting", "running", "done", "failed"
-CONTACT_STATE_NAMES = {0: "free flight", 1: "line contact", 2: "annular-plane contact",
-                       3: "line + annular-plane contact"}
 FAST_TICK_BUDGET = 0.02        # s of wall time per tick (then services and input get a turn)
-PRESSURE_WINDOW = 8192         # input samples kept for the model (older ones lie behind its time)
 INPUT_WARNING_AFTER = 5.0      # s of waiting for the first pressure pair before a warning names the silent topic
-_SEC_NS = 1_000_000_000
-
-
-# ------------------------------------------------------------------------------ pure helpers (no ROS)
-class PressurePairing:
-    """Rodless and rod pressure samples of two topics, paired on the rodless stamps with the rod pressure
-    linearly interpolated (held before its first sample): the live form of PressureInput.from_series.
-
-    A rodless sample is released once a rod sample at or after its stamp has arrived, so a released pair
-    never depends on a rod sample still to come; `take(final=True)` releases the rest with the last rod
-    pressure held, as np.interp does at the end of a recorded series."""
-
-    def __init__(self) -> None:
-        self.clear()
-
-    def clear(self) -> None:
-        self._a_t: list[float] = []
-        self._a_v: list[float] = []
-        self._b_t: list[float] = []
-        self._b_v: list[float] = []
-        self.last = {"a": -math.inf, "b": -math.inf}
-        self.duplicates = 0
-
-    def add(self, channel: str, t: float, value: float) -> bool:
-        """Append a sample of channel 'a' (rodless) or 'b' (rod); False when its stamp goes back."""
-        last = self.last[channel]
-        if t < last:
-            return False
-        if t == last:
-            self.duplicates += 1
-            return True
-        self.last[channel] = t
-        if channel == "a":
-            self._a_t.append(t)
-            self._a_v.append(value)
-        else:
-            self._b_t.append(t)
-            self._b_v.append(value)
-        return True
-
-    @property
-    def pending(self) -> int:
-        return len(self._a_t)
-
-    def take(self, final: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if not self._a_t or not self._b_t:
-            empty = np.zeros(0)
-            return empty, empty, empty
-        n = len(self._a_t)
-        if not final:
-            limit = self._b_t[-1]
-            while n and self._a_t[n - 1] > limit:
-                n -= 1
-            if not n:
-                empty = np.zeros(0)
-                return empty, empty, empty
-        t = np.array(self._a_t[:n])
-        p_a = np.array(self._a_v[:n])
-        b_t, b_v = np.array(self._b_t), np.array(self._b_v)
-        p_b = np.interp(t, b_t, b_v)
-        del self._a_t[:n], self._a_v[:n]
-        # keep the rod samples from the bracket of the last released stamp on (the next ones are later)
-        keep = max(int(np.searchsorted(b_t, t[-1], side="right")) - 1, 0)
-        del self._b_t[:keep], self._b_v[:keep]
-        return t, p_a, p_b
-
-
-def parse_publish_clock(value: Any) -> bool | None:
-    """true / false, or None for auto."""
-    if isinstance(value, bool):
-        return value
-    if isinstance(value, str) and value.strip().lower() in ("auto", "true", "false"):
-        text = value.strip().lower()
-        return None if text == "auto" else text == "true"
-    raise NodeConfigError(f"parameter publish_clock={value!r}: use true, false or auto")
-
-
-def parse_time_origin(value: Any) -> float | None:
-    """Seconds, or None for 'first_sample'."""
-    if isinstance(value, str):
-        text = value.strip().lower()
-        if text == "first_sample":
-            return None
-        try:
-            value = float(text)
-        except ValueError:
-            raise NodeConfigError(f"parameter time_origin={value!r}: give seconds or first_sample") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise NodeConfigError(f"parameter time_origin={value!r}: give seconds or first_sample")
-    return float(value)
-
-
-def load_node_params(params_file: str, overrides: Sequence[str]):
-    """Rig parameters from a node's params_file and overrides parameters (errors name the parameter)."""
-    from ..params import load_params
-
-    for item in overrides:
-        if "=" not in str(item):
-            raise NodeConfigError(f"parameter overrides: {item!r} is not dotted.key=value")
-    try:
-        return load_params(params_file or None, [str(o) for o in overrides])
-    except ConfigError as exc:
-        if exc.source == "--set":         # the override itself, not the file
-            raise NodeConfigError(f"parameter overrides: {exc.key}: {exc.message}") from None
-        raise
-
-
-def load_run_params(params_file: str, overrides: Sequence[str], drive_mode: str):
-    """The rig parameters of the node: file + overrides, motion.drive_mode from the node's parameter."""
-    from ..params import replace_params
-
-    params = load_node_params(params_file, overrides)
-    if drive_mode and drive_mode != params.motion.drive_mode:
-        params = replace_params(params, {"motion.drive_mode": drive_mode})
-    return params
-
-
-def input_corrections(params) -> dict[str, Any]:
-    """Sensor-side extensions of the parameter file on the driving pressures (signal -> MeasurementEffect)."""
-    from ..measure.transforms import sensor_effects
-
-    return {k: v for k, v in sensor_effects(params).items() if k in INPUT_SIGNALS}
-
-
-def output_corrections(params) -> dict[str, Any]:
-    """Sensor-side extensions of the parameter file on every model output (signal -> MeasurementEffect):
-    published sim signals read as the rig's sensors would record them (refine.measurement.measured_view)."""
-    from ..measure.transforms import sensor_effects
-
-    return sensor_effects(params)
-
-
-def apply_output_corrections(outputs: Sequence["OutputTopic"], corrections: dict[str, Any], log) -> None:
-    """Per output topic: gain and offset per signal; a sensor delay shifts the stamps of the whole message,
-    which is one sensor's reading (encoder angle and rate, laser position and velocity)."""
-    from ..rig.sensors import NEUTRAL
-
-    for out in outputs:
-        out.sensors = [corrections.get(k, NEUTRAL) for k in out.keys]
-        out.scales = [e.scale for e in out.sensors]
-        out.offsets = [e.offset for e in out.sensors]
-        out.gain_offset = any(g != 1.0 for g in out.scales) or any(out.offsets)
-        delays = {corrections[k].delay for k in out.keys if k in corrections and corrections[k].delay != 0.0}
-        if len(delays) > 1:
-            log.warning(f"{out.spec.name}: different sensor delays on one message ({sorted(delays)}); "
-                        f"using {max(delays):g} s")
-        out.delay_ns = int(round(max(delays) * 1e9)) if delays else 0
-
-
-class TopicEncoder:
-    """CDR bytes of one sim topic from a template serialised once (constants and sequence elements in place),
-    with the stamp and the signal values packed in: the bytes io.bags.SignalBagWriter.write_topic writes."""
-
-    _CODES = {"float64": "d", "float32": "f"}
-
-    def __init__(self, spec: TopicSpec, keys: Sequence[str]):
-        from ..io.bags import default_message, typestore
-        from ..io.fastread import message_layout
-
-        ts = typestore()
-        msg = default_message(spec.msg_type)
-        for name, value in spec.constants.items():
-            setattr(msg, name, list(value) if isinstance(value, (list, tuple)) else value)
-        lengths: dict[str, int] = {}
-        for key in keys:
-            path = spec.signals[key].path
-            if len(path) == 1 and path[0][1] is not None:
-                lengths[path[0][0]] = max(lengths.get(path[0][0], 0), path[0][1] + 1)
-        for name, length in lengths.items():
-            setattr(msg, name, np.full(length, np.nan))
-        msg.header.frame_id = spec.frame_id
-        self.template = bytes(ts.serialize_cdr(msg, spec.msg_type))
-        layout = message_layout(ts.fielddefs, spec.msg_type, self.template)
-        self.fields = []
-        for key in keys:
-            flat = tuple(x for name, index in spec.signals[key].path
-                         for x in ((name,) if index is None else (name, index)))
-            offset, base = layout.leaves[flat]
-            self.fields.append((struct.Struct("<" + self._CODES[base]), offset))
-        self._stamp = struct.Struct("<iI")
-
-    def encode(self, t_ns: int, values: Sequence[float]) -> bytes:
-        buf = bytearray(self.template)
-        self._stamp.pack_into(buf, 4, *divmod(t_ns, _SEC_NS))
-        for (packer, offset), value in zip(self.fields, values):
-            packer.pack_into(buf, offset, value)
-        return bytes(buf)
-
-
-@dataclass
-class OutputTopic:
-    spec: TopicSpec
-    keys: list[str]
-    every: int              # publish every k-th model output sample
-    encoder: TopicEncoder
-    publisher: Any = None
-    count: int = 0
-    sensors: list[Any] | None = None      # per key: sensor-side extensions (output_corrections), None: neutral
-    scales: list[float] | None = None     # their gains and offsets
-    offsets: list[float] | None = None
-    gain_offset: bool = False             # any gain or offset not neutral
-    delay_ns: int = 0                     # the message's sensor delay, a stamp shift
-
-
-def output_topics(catalog: TopicCatalog, signal_keys: Sequence[str]) -> tuple[float, list[OutputTopic]]:
-    """(model output rate, the sim signal topics with their decimation), from the msg_configs rates."""
-    topics = [t for t in catalog.topics("sim") if t.signals and t.rate_hz > 0]
-    if not topics:
-        raise ConfigError(catalog.source, "sim", "no sim signal topic with a rate")
-    rate = max(t.rate_hz for t in topics)
-    out = []
-    for spec in topics:
-        every = rate / spec.rate_hz
-        if abs(every - round(every)) > 1e-9:
-            raise ConfigError(catalog.source, f"topics[{spec.key}].rate_hz.sim",
-                              f"{spec.rate_hz:g} Hz does not divide the highest sim rate {rate:g} Hz")
-        keys = [k for k in spec.signals if k in signal_keys]
-        missing = [k for k in spec.signals if k not in signal_keys]
-        if missing:
-            raise ConfigError(catalog.source, f"topics[{spec.key}].signals",
-                              f"the model has no output {', '.join(missing)}")
-        out.append(OutputTopic(spec, keys, int(round(every)), TopicEncoder(spec, keys)))
-    return rate, out
-
-
-# ------------------------------------------------------------------------------------------ the node
-NOT_MODELLED_RIGID = ("strain_beam1", "strain_beam2", "tip_deflection", "tip_velocity")
 
 
 class SimulatorNode(ManagedNode):
@@ -441,7 +212,9 @@ class SimulatorNode(ManagedNode):
         self.wait_reason = ""
         self.run_index = 0
         self.sim = None if self.pressure else self._valve_simulator
-        self.pairing = PressurePairing()
+        self.feed = PressureFeed()
+        self.pacer = Pacer()
+        self.clock_ticks = ClockTicks(self.clock_period_ns)
         self.origin = 0.0 if not self.pressure else math.nan
         self.input_samples = 0
         self.input_latest = math.nan
@@ -454,10 +227,8 @@ class SimulatorNode(ManagedNode):
         self.failure = ""
         self._reset_input()
         self._reset_run_counters()
-        self._status_mark = (time.monotonic(), 0.0)
-        self._achieved_rtf = math.nan
-        self._status_key: tuple | None = None
-        self._status_stamp_ns = -1
+        self.achieved_rtf = RealTimeFactor(time.monotonic(), 0.0)
+        self.status_stamps = StatusStamps()
         self.frame = "flexible" if self.params.effects.flexible_frame else "rigid"
         self.not_modelled = () if self.frame == "flexible" else NOT_MODELLED_RIGID
 
@@ -494,25 +265,21 @@ class SimulatorNode(ManagedNode):
         self._publish_status()          # the status shows the values now in use
 
     def _number(self, name: str, value: Any, allow_zero: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise NodeConfigError(f"parameter {name}={value!r}: must be a number")
-        return positive(self, name, value, allow_zero=allow_zero)
+        return number_value(name, value, allow_zero=allow_zero)
 
     def _set_positive(self, name: str, value: Any, allow_zero: bool) -> None:
         setattr(self, name, self._number(name, value, allow_zero))
 
     def _set_flag(self, name: str, value: Any) -> None:
-        if not isinstance(value, bool):
-            raise NodeConfigError(f"parameter {name}={value!r}: must be true or false")
-        setattr(self, name, value)
+        setattr(self, name, flag_value(name, value))
 
     def _set_rate(self, value: Any) -> None:
         rate = self._number("rate", value, allow_zero=True)
         if self.pressure:
             raise NodeConfigError("parameter rate: not used in pressure mode (the input paces the model)")
-        if self.state == RUNNING and self.pace_origin_ns is not None and rate > 0:
+        if self.state == RUNNING and self.pacer.origin_ns is not None and rate > 0:
             # go on from here at the new pace: as if the whole run had been paced at it
-            self.pace_origin_ns = self._pace_now_ns() - int(round(self.sim.t / rate * 1e9))
+            self.pacer.rebase(self._pace_now_ns(), self.sim.t, rate)
         self.rate = rate
 
     def _set_duration(self, value: Any) -> None:
@@ -547,12 +314,12 @@ class SimulatorNode(ManagedNode):
         for channel, key in (("a", "pressure_rodless"), ("b", "pressure_rod")):
             spec, signal = self.catalog.signal("rig", key)
             cls = required_message_class(spec.msg_type, spec.name)
-            decoder = RawDecoder(spec.msg_type, [signal], cls)
+            decoder = raw_decoder(spec.msg_type, [signal], cls)
             self.create_subscription(cls, self.topic_name(spec.name), self._input_callback(channel, key, decoder),
                                      subscription_qos(spec.qos, self.qos_profile), raw=True)
             self.input_topics.append(spec)
 
-    def _input_callback(self, channel: str, key: str, decoder: RawDecoder):
+    def _input_callback(self, channel: str, key: str, decoder):
         from ..measure.transforms import true_reading
         from ..rig.sensors import NEUTRAL
 
@@ -576,21 +343,15 @@ class SimulatorNode(ManagedNode):
             self.input_wall = time.monotonic()
             if self.state not in (WAITING, RUNNING):
                 return
-            last = self.last_raw[channel]
-            if t < last:
-                self._input_break(f"{topic}: stamps went back ({last:.6f} -> {t:.6f} s)")
-            elif last > -math.inf and t - last > self.input_gap:
-                self.input_gaps += 1
-                self._input_break(f"{topic}: no samples from {last:.6f} to {t:.6f} s (a gap longer than "
-                                  f"input_gap {self.input_gap:g} s is not integrated across)")
+            broken = self.feed.break_reason(channel, t, self.input_gap)
+            if broken is not None:
+                self.input_gaps += broken[1]
+                self._input_break(f"{topic}: {broken[0]}")
             if self.state not in (WAITING, RUNNING):
                 return
-            if self.first_raw[channel] is None:
-                self.first_raw[channel] = t
-            self.last_raw[channel] = t
             # a sensor-side extension undone: the physical pressure behind the reading (refine's to_true)
             t_true, value_true = true_reading(t, value, correction)
-            self.pairing.add(channel, t_true, value_true)
+            self.feed.accept(channel, t, t_true, value_true)
 
         return callback
 
@@ -612,19 +373,15 @@ class SimulatorNode(ManagedNode):
     # -- run control
     def _reset_run_counters(self) -> None:
         self.run_wall_start = math.nan
-        self.pace_origin_ns: int | None = None
-        self.next_clock_ns: int | None = None
+        self.pacer.clear()
+        self.clock_ticks.next_ns = None
         self.end_time = math.inf
         self.wait_since = math.nan
         self.input_warned = False
         self.failure = ""
 
     def _reset_input(self) -> None:
-        self.pairing.clear()
-        self.first_raw: dict[str, float | None] = {"a": None, "b": None}
-        self.last_raw = {"a": -math.inf, "b": -math.inf}
-        self.pending_input = None
-        self.pressure_end = -math.inf
+        self.feed.clear()
         if self.pressure:
             self.origin = math.nan
 
@@ -647,7 +404,7 @@ class SimulatorNode(ManagedNode):
 
     def _reset_model(self) -> None:
         self._reset_input()
-        self._status_stamp_ns = -1                  # the model's time starts again
+        self.status_stamps.reset()                  # the model's time starts again
         if self.pressure:
             self.sim = None
         else:
@@ -658,9 +415,9 @@ class SimulatorNode(ManagedNode):
     def _begin_running(self) -> None:
         self.state = RUNNING
         self.run_wall_start = time.monotonic()
-        self._status_mark = (self.run_wall_start, self.sim.t if self.sim is not None else 0.0)
+        self.achieved_rtf.reset(self.run_wall_start, self.sim.t if self.sim is not None else 0.0)
         if self.clock_pub is not None:
-            self.next_clock_ns = int(round(self.origin * 1e9))
+            self.clock_ticks.start(int(round(self.origin * 1e9)))
         self._publish_status()
 
     def _end_run(self, state: str, reason: str = "") -> None:
@@ -693,7 +450,7 @@ class SimulatorNode(ManagedNode):
         if self.state in (WAITING, RUNNING):
             self._feed_pressures(final=True)
             if self.state == RUNNING and self.sim is not None:
-                end = min(min(self.last_raw.values()) - self.origin, self.end_time, self.pressure_end)
+                end = min(min(self.feed.last.values()) - self.origin, self.end_time, self.feed.end)
                 if end > self.sim.t:
                     self._advance_softly(end, budget=math.inf)
                     self._advance(end)
@@ -735,7 +492,7 @@ class SimulatorNode(ManagedNode):
     def _ready(self) -> bool:
         """A waiting run: subscribers (wait_for_subscribers), then the start in valve mode."""
         if self.wait_reason == "subscribers":
-            if self.pressure and (self.first_raw["a"] is None or self.first_raw["b"] is None):
+            if self.pressure and not self.feed.started:
                 self.wait_since = time.monotonic()   # nothing to publish yet: the timeout counts from the input
             lacking = [n for n, p in self.wait_publishers.items() if p.get_subscription_count() < self.wait_count]
             if lacking and time.monotonic() - self.wait_since < self.wait_timeout:
@@ -750,7 +507,7 @@ class SimulatorNode(ManagedNode):
                 return False
             self.wait_reason = ""
             self._begin_running()
-            self.pace_origin_ns = self._pace_now_ns()
+            self.pacer.start(self._pace_now_ns())
             self._advance(self.sim.t)      # the sample at the start, before the clock has moved
         return True
 
@@ -764,11 +521,9 @@ class SimulatorNode(ManagedNode):
             while sim.t < self.end_time and time.monotonic() - start < FAST_TICK_BUDGET:
                 self._advance_to(min(sim.t + self.max_chunk, self.end_time))
         else:
-            now = self._pace_now_ns()
-            if now < self.pace_origin_ns:     # the clock went back (a restarted /clock): pace from here
-                self.pace_origin_ns = now - int(round(sim.t / self.rate * 1e9))
-            target = self.rate * (now - self.pace_origin_ns) * 1e-9
-            target = min(target, sim.t + self.max_chunk, self.end_time)
+            # a clock that went back (a restarted /clock) paces from here
+            target = min(self.pacer.target(self._pace_now_ns(), sim.t, self.rate), sim.t + self.max_chunk,
+                         self.end_time)
             if target > sim.t:
                 self._advance_to(target)
         if sim.t >= self.end_time:
@@ -785,17 +540,17 @@ class SimulatorNode(ManagedNode):
                 self.wait_reason = "input"
                 if not self.input_warned and time.monotonic() - self.wait_since > INPUT_WARNING_AFTER:
                     self.input_warned = True
-                    silent = [s.name for s, c in zip(self.input_topics, "ab") if self.first_raw[c] is None]
+                    silent = [s.name for s, c in zip(self.input_topics, "ab") if self.feed.first[c] is None]
                     silent = silent or [s.name for s in self.input_topics]
                     self.get_logger().warning(f"run {self.run_index}: after {INPUT_WARNING_AFTER:g} s still no "
                                               f"pressure samples on {', '.join(self.resolved_name(n) for n in silent)}")
             return
-        if self.pressure_end >= self.end_time:
+        if self.feed.end >= self.end_time:
             self._advance_softly(self.end_time, budget=math.inf)
             self._advance(self.end_time)
             self._end_run(DONE, "reached its duration")
             return
-        self._advance_softly(self.pressure_end)
+        self._advance_softly(self.feed.end)
         if self.input_timeout > 0 and time.monotonic() - self.input_wall > self.input_timeout:
             self._end_pressure_run()
 
@@ -812,53 +567,39 @@ class SimulatorNode(ManagedNode):
 
     def _settle_origin(self) -> None:
         """The run's time origin once both pressures have a first sample (model.replay's rule)."""
-        from ..measure.replay import pressure_time_origin
-
-        first = pressure_time_origin(self.first_raw["a"], self.first_raw["b"])
+        first = max(self.feed.first["a"], self.feed.first["b"])
+        self.origin, moved = time_origin_for(self.feed.first["a"], self.feed.first["b"], self.time_origin,
+                                             self.input_gap)
         log = self.get_logger()
         if self.time_origin is None:
-            self.origin = first
             log.info(f"run {self.run_index}: pressures from {first:.6f} s: model time 0 there (first_sample)")
-            return
-        self.origin = self.time_origin
-        if first - self.time_origin > self.input_gap:
+        elif moved:
             log.warning(f"run {self.run_index}: the first pressure samples are at {first:.6f} s, "
                         f"{first - self.time_origin:.6f} s after time_origin {self.time_origin:g} s (longer than "
                         f"input_gap {self.input_gap:g} s): the model starts at {first:.6f} s instead of "
                         f"integrating the missing input")
-            self.origin = first
 
     def _feed_pressures(self, final: bool = False) -> None:
-        from ..model.simulation import PressureInput, Simulator
+        from ..model.simulation import Simulator
 
-        if self.first_raw["a"] is None or self.first_raw["b"] is None:
+        feed = self.feed
+        if not feed.started:
             return                              # both pressures are needed for the origin and the pairs
         if not math.isfinite(self.origin):
             self._settle_origin()
-        t, p_a, p_b = self.pairing.take(final)
+        t, p_a, p_b = feed.pairing.take(final)
         if t.size:
             t_model = t - self.origin
             if self.sim is None:
-                if self.pending_input is None:
-                    self.pending_input = PressureInput(t_model, p_a, p_b)
-                else:
-                    self.pending_input.extend(t_model, p_a, p_b)
+                feed.hold(t_model, p_a, p_b)
             else:
-                inputs = self.sim.pressure_input
-                if len(inputs) + t.size > PRESSURE_WINDOW:
-                    # only samples from just before the model's time on are ever interpolated again
-                    keep = max(int(np.searchsorted(inputs.t, self.sim.t, side="right")) - 2, 0)
-                    self.sim.pressure_input = PressureInput(inputs.t[keep:], inputs.p_A[keep:], inputs.p_B[keep:])
-                self.sim.pressure_input.extend(t_model, p_a, p_b)
-        if self.sim is None and self.pending_input is not None and (self.pending_input.t[-1] >= 0.0 or final):
-            # the model's initial pressures are those at model time 0: interpolated as offline once a sample
-            # at or after it is there
-            self.sim = Simulator(self.params, self.pending_input, output_rate=self.output_rate)
-            self.pending_input = None
+                self.sim.pressure_input = extend_input(self.sim.pressure_input, self.sim.t, t_model, p_a, p_b)
+        if self.sim is None and feed.ready(final):
+            self.sim = Simulator(self.params, feed.release(), output_rate=self.output_rate)
             self.wait_reason = ""
             self._begin_running()
         if self.sim is not None:
-            self.pressure_end = float(self.sim.pressure_input.t[-1])
+            feed.end = float(self.sim.pressure_input.t[-1])
 
     def _advance(self, to_t: float, soft: bool = False) -> None:
         chunk = self.sim.advance(to_t, soft=soft)
@@ -867,31 +608,20 @@ class SimulatorNode(ManagedNode):
             self._publish_clock_until(int(round((self.sim.t + self.origin) * 1e9)))
         if not n:
             return
-        signals = chunk.signals
-        stamps = np.rint((chunk.t + self.origin) * 1e9).astype(np.int64).tolist()
-        indices = np.rint(chunk.t * self.output_rate).astype(np.int64).tolist()
+        stamps, indices = chunk_stamps(chunk.t, self.origin, self.output_rate)
         for out in self.outputs:
-            if not out.gain_offset:
-                columns = [signals[k].tolist() for k in out.keys]
-            else:
-                from ..measure.transforms import sensor_gain_offset
-
-                columns = [sensor_gain_offset(signals[k], e).tolist() for k, e in zip(out.keys, out.sensors)]
-            publish, encode, every, delay_ns = out.publisher.publish, out.encoder.encode, out.every, out.delay_ns
-            for i in range(n):
-                if indices[i] % every == 0:
-                    publish(encode(stamps[i] + delay_ns, [c[i] for c in columns]))
-                    out.count += 1
-                    self.messages += 1
+            publish = out.publisher.publish
+            messages = out.messages(chunk.signals, stamps, indices)
+            for raw in messages:
+                publish(raw)
+            out.count += len(messages)
+            self.messages += len(messages)
         self.last_contact = {side: int(states[-1]) for side, states in chunk.contact_state.items()}
 
     def _publish_clock_until(self, stamp_ns: int) -> None:
         publish = self.clock_pub.publish
-        pack = struct.Struct("<iI").pack
-        header = b"\x00\x01\x00\x00"
-        while self.next_clock_ns <= stamp_ns:
-            publish(header + pack(*divmod(self.next_clock_ns, _SEC_NS)))   # rosgraph_msgs/Clock as raw CDR
-            self.next_clock_ns += self.clock_period_ns
+        for tick in self.clock_ticks.until(stamp_ns):
+            publish(encode_clock(tick))             # rosgraph_msgs/Clock as raw CDR
 
     # -- status
     def _status_timer(self) -> None:
@@ -907,65 +637,42 @@ class SimulatorNode(ManagedNode):
         sim_t = self.sim.t if self.sim is not None else 0.0
         origin = self.origin if math.isfinite(self.origin) else 0.0
         stamp_ns = int(round((sim_t + origin) * 1e9))
-        if self._status_stamp_ns >= 0 and stamp_ns <= self._status_stamp_ns:
-            if periodic:
-                return                              # waiting for input: nothing has moved
-            stamp_ns = self._status_stamp_ns + 1    # a state change at an unchanged time: stamps never repeat
-        mark_wall, mark_t = self._status_mark
-        if self.state == RUNNING and now > mark_wall:
-            self._achieved_rtf = (sim_t - mark_t) / (now - mark_wall)
-        elif self.state != RUNNING:
-            self._achieved_rtf = math.nan
-        self._status_mark = (now, sim_t)
-        stats = self.sim.stats() if self.sim is not None else {}
-        step = math.nan
-        if self.sim is not None:
-            from ..solver.rkf45 import C_H
-
-            step = float(self.sim.integrator.ctl[C_H])
+        stamp_ns = self.status_stamps.next(stamp_ns, periodic)
+        if stamp_ns is None:
+            return
+        achieved_rtf = self.achieved_rtf.read(now, sim_t, self.state == RUNNING)
         run_wall = now - self.run_wall_start if math.isfinite(self.run_wall_start) else math.nan
         values: dict[str, Any] = {
             "state": self.state, "waiting_for": self.wait_reason if self.state == WAITING else "",
             "run": self.run_index, "drive_mode": self.mode,
             "sim_time_s": sim_t, "stamp_s": sim_t + origin, "time_origin_s": self.origin,
             "end_time_s": self.end_time, "rate": self.rate,
-            "real_time_factor": self._achieved_rtf,
+            "real_time_factor": achieved_rtf,
             "real_time_factor_run": sim_t / run_wall if self.state == RUNNING and run_wall > 0 else math.nan,
-            "integration_real_time_factor": stats.get("real_time_factor", math.nan),
-            "solver_step_s": step, "min_step_s": stats.get("min_step_s", math.nan),
-            "max_step_s": stats.get("max_step_s", math.nan), "steps": stats.get("steps", 0),
-            "rejected_steps": stats.get("rejected_steps", 0),
-            "contact_left": self.last_contact["left"],
-            "contact_left_name": CONTACT_STATE_NAMES[self.last_contact["left"]],
-            "contact_right": self.last_contact["right"],
-            "contact_right_name": CONTACT_STATE_NAMES[self.last_contact["right"]],
+            **model_values(self.sim, self.last_contact),
             "messages": self.messages, "frame": self.frame, "not_modelled": ",".join(self.not_modelled),
         }
         if self.pressure:
             values.update(input_samples=self.input_samples, input_latest_s=self.input_latest,
-                          input_end_s=(self.pressure_end + origin) if self.sim is not None else math.nan,
-                          input_pending=self.pairing.pending, input_nonfinite=self.nonfinite_inputs,
+                          input_end_s=(self.feed.end + origin) if self.sim is not None else math.nan,
+                          input_pending=self.feed.pairing.pending, input_nonfinite=self.nonfinite_inputs,
                           input_gaps=self.input_gaps)
         if self.failure:
             values["failure"] = self.failure
         status = DiagnosticStatus()
         status.name = f"{self.get_name()}: run"
         status.hardware_id = self.params_source
-        behind = (self.state == RUNNING and not self.pressure and self.rate > 0
-                  and self._achieved_rtf < 0.9 * self.rate)
-        status.level = (DiagnosticStatus.ERROR if self.state == FAILED else
-                        DiagnosticStatus.WARN if behind or self.state == WAITING else DiagnosticStatus.OK)
-        status.message = (f"{self.state}" + (f" for {self.wait_reason}" if self.state == WAITING and self.wait_reason
-                                             else "")
-                          + f", t = {sim_t:.3f} s" + (", behind real time" if behind else ""))
+        behind = is_behind(self.state, not self.pressure, self.rate, achieved_rtf)
+        level, status.message = status_summary(self.state, self.wait_reason, sim_t, behind)
+        status.level = getattr(DiagnosticStatus, level)
         status.values = [KeyValue(key=k, value=status_value(v)) for k, v in values.items()]
         array = DiagnosticArray()
-        sec, nanosec = divmod(stamp_ns, _SEC_NS)
+        sec, nanosec = divmod(stamp_ns, SEC_NS)
         array.header.stamp.sec, array.header.stamp.nanosec = sec, nanosec   # simulated time, like every sim topic
         array.header.frame_id = self.status_spec.frame_id
         array.status = [status]
         self.status_pub.publish(array)
-        self._status_stamp_ns = stamp_ns
+        self.status_stamps.sent(stamp_ns)
 
     def _wait_for_acks(self) -> None:
         pubs = [o.publisher for o in self.outputs] + [self.status_pub]

@@ -1,0 +1,3 @@
+"""ROS-free logic of the nodes (layer 9): parameter values, message bytes, pairing of pressure samples, pacing
+and the time origin of a live run, the sim outputs, the live comparison. Nothing here imports rclpy or
+`nodes/`, so each piece is tested with plain numbers; the nodes wire parameters, topics and timers to it."""
