@@ -73,6 +73,39 @@ def test_pacer_targets_for_given_clock_readings():
     assert pacer.target(2_000_000_000, 3.0, 0.5) == pytest.approx(3.5)
 
 
+class FakeModel:
+    """A model position that a soft advance moves to its target, or short of it by `short` (less than a step)."""
+
+    def __init__(self, short: float = 0.0):
+        self.t, self.short, self.calls = 0.0, short, []
+
+    def advance(self, to: float) -> None:
+        self.calls.append(to)
+        self.t = max(self.t, to - self.short)
+
+
+def test_chunk_targets_within_a_budget_of_a_given_clock():
+    readings = iter(k * 0.003 for k in range(100))          # each clock reading 3 ms after the last
+    clock = lambda: next(readings)                          # noqa: E731
+    model = FakeModel()
+    for to in pacing.chunk_targets(lambda: model.t, 1.0, 0.05, budget=0.02, clock=clock):
+        model.advance(to)
+    # a reading at the start, then one before each chunk: 3, 6, .., 18 ms are within the 20 ms, 21 ms is not
+    assert model.calls == pytest.approx([0.05, 0.10, 0.15, 0.20, 0.25, 0.30])
+    model = FakeModel()
+    for to in pacing.chunk_targets(lambda: model.t, 0.12, 0.05, budget=math.inf):
+        model.advance(to)
+    assert model.calls == pytest.approx([0.05, 0.10, 0.12])  # the last chunk ends at the target
+    model = FakeModel(short=1e-4)                            # soft: stops short of each chunk by 0.1 ms
+    for to in pacing.chunk_targets(lambda: model.t, 0.0502, 0.05, budget=math.inf):
+        model.advance(to)
+    # 0.0499 after the first; the second reaches its end (to >= target): done, within a step of the target
+    assert model.calls == pytest.approx([0.05, 0.0502]) and model.t == pytest.approx(0.0501)
+    stuck = FakeModel()
+    stuck.advance = lambda to: stuck.calls.append(to)        # a chunk that does not move the model: stop
+    assert list(pacing.chunk_targets(lambda: stuck.t, 1.0, 0.05, budget=math.inf)) == [0.05]
+
+
 def test_clock_ticks_are_released_once_the_model_reaches_them():
     ticks = pacing.ClockTicks(1_000_000)
     assert ticks.until(5_000_000) == []                                 # not started
@@ -96,6 +129,10 @@ def test_time_origin_rule():
     assert pressure_feed.time_origin_for(1.0, 1.2, None, 0.1) == (1.2, False)      # first_sample
     assert pressure_feed.time_origin_for(1.0, 1.2, 1.15, 0.1) == (1.15, False)     # given, input close after it
     assert pressure_feed.time_origin_for(1.0, 1.2, 1.0, 0.1) == (1.2, True)        # given, input 0.2 s later
+    assert pressure_feed.origin_note(1.2, None, 0.1, False)[0] == "info"
+    assert pressure_feed.origin_note(1.15, 1.15, 0.1, False) is None
+    level, text = pressure_feed.origin_note(1.2, 1.0, 0.1, True)
+    assert level == "warning" and "0.200000 s after time_origin 1 s" in text
 
 
 def test_pressure_feed_breaks_holds_and_releases():

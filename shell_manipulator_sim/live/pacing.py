@@ -1,8 +1,10 @@
-"""Time of a live run: how far a paced model may advance at a clock reading, the /clock ticks it publishes,
-and the real-time factor it achieves."""
+"""Time of a live run: how far a paced model may advance at a clock reading, in which chunks it advances
+within a tick's budget of wall time, the /clock ticks it publishes, and the real-time factor it achieves."""
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable, Iterator
 
 
 class Pacer:
@@ -73,3 +75,19 @@ class RealTimeFactor:
         self.mark = (wall, sim_t)
         return self.value
 
+
+
+def chunk_targets(position: Callable[[], float], target: float, max_chunk: float, budget: float,
+                  clock: Callable[[], float] = time.monotonic, until_stuck: bool = True) -> Iterator[float]:
+    """The times to advance a model to, one chunk of at most `max_chunk` after its `position()` each, up to
+    `target`, for at most `budget` s of `clock` (then the node's input callbacks and services get a turn).
+
+    until_stuck: also end after the chunk that reaches `target`, or one that did not move the model (a soft
+    advance stops short of its end by less than a step, so the last one may not move it)."""
+    start = clock()
+    while position() < target and clock() - start < budget:
+        before = position()
+        to = min(target, before + max_chunk)
+        yield to
+        if until_stuck and (to >= target or position() <= before):
+            return

@@ -27,6 +27,17 @@ def time_origin_for(first_rodless: float, first_rod: float, time_origin: float |
     return time_origin, False
 
 
+def origin_note(first: float, time_origin: float | None, input_gap: float, moved: bool) -> tuple[str, str] | None:
+    """(log level, text) on the origin a run took (None: the given time_origin, as asked)."""
+    if time_origin is None:
+        return "info", f"pressures from {first:.6f} s: model time 0 there (first_sample)"
+    if moved:
+        return "warning", (f"the first pressure samples are at {first:.6f} s, {first - time_origin:.6f} s after "
+                           f"time_origin {time_origin:g} s (longer than input_gap {input_gap:g} s): the model "
+                           f"starts at {first:.6f} s instead of integrating the missing input")
+    return None
+
+
 def extend_input(inputs, sim_t: float, t: np.ndarray, p_a: np.ndarray, p_b: np.ndarray,
                  window: int = PRESSURE_WINDOW):
     """The model's PressureInput with the pairs (t [model time], p_a, p_b) appended; past `window` samples

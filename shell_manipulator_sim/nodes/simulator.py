@@ -85,8 +85,8 @@ from ..live.cdr import SEC_NS, encode_clock
 from ..live.config import flag_value, load_run_params, number_value, parse_publish_clock, parse_time_origin
 from ..live.diagnostics import status_value
 from ..live.outputs import apply_output_corrections, chunk_stamps, input_corrections, output_corrections, output_topics
-from ..live.pacing import ClockTicks, Pacer, RealTimeFactor
-from ..live.pressure_feed import PressureFeed, extend_input, time_origin_for
+from ..live.pacing import ClockTicks, Pacer, RealTimeFactor, chunk_targets
+from ..live.pressure_feed import PressureFeed, extend_input, origin_note, time_origin_for
 from ..live.run_status import (DONE, FAILED, IDLE, NOT_MODELLED_RIGID, RUNNING, WAITING, StatusStamps, is_behind,
                                model_values, status_summary)
 from ..topics import TopicCatalog, load_topics
@@ -517,9 +517,9 @@ class SimulatorNode(ManagedNode):
     def _tick_valve(self) -> None:
         sim = self.sim
         if self.rate == 0:
-            start = time.monotonic()
-            while sim.t < self.end_time and time.monotonic() - start < FAST_TICK_BUDGET:
-                self._advance_to(min(sim.t + self.max_chunk, self.end_time))
+            for to in chunk_targets(lambda: sim.t, self.end_time, self.max_chunk, FAST_TICK_BUDGET,
+                                    until_stuck=False):
+                self._advance_to(to)
         else:
             # a clock that went back (a restarted /clock) paces from here
             target = min(self.pacer.target(self._pace_now_ns(), sim.t, self.rate), sim.t + self.max_chunk,
@@ -555,29 +555,17 @@ class SimulatorNode(ManagedNode):
             self._end_pressure_run()
 
     def _advance_softly(self, target: float, budget: float = FAST_TICK_BUDGET) -> None:
-        """Up to (within a step of) `target` in chunks of max_chunk, for at most `budget` s of wall time (then
-        the input callbacks and services get a turn)."""
-        start = time.monotonic()
-        while self.sim.t < target and time.monotonic() - start < budget:
-            to = min(target, self.sim.t + self.max_chunk)
-            before = self.sim.t
+        """Up to (within a step of) `target` in chunks of max_chunk, for at most `budget` s of wall time."""
+        for to in chunk_targets(lambda: self.sim.t, target, self.max_chunk, budget):
             self._advance(to, soft=True)
-            if to >= target or self.sim.t <= before:
-                return
 
     def _settle_origin(self) -> None:
         """The run's time origin once both pressures have a first sample (model.replay's rule)."""
-        first = max(self.feed.first["a"], self.feed.first["b"])
-        self.origin, moved = time_origin_for(self.feed.first["a"], self.feed.first["b"], self.time_origin,
-                                             self.input_gap)
-        log = self.get_logger()
-        if self.time_origin is None:
-            log.info(f"run {self.run_index}: pressures from {first:.6f} s: model time 0 there (first_sample)")
-        elif moved:
-            log.warning(f"run {self.run_index}: the first pressure samples are at {first:.6f} s, "
-                        f"{first - self.time_origin:.6f} s after time_origin {self.time_origin:g} s (longer than "
-                        f"input_gap {self.input_gap:g} s): the model starts at {first:.6f} s instead of "
-                        f"integrating the missing input")
+        first = self.feed.first
+        self.origin, moved = time_origin_for(first["a"], first["b"], self.time_origin, self.input_gap)
+        note = origin_note(max(first["a"], first["b"]), self.time_origin, self.input_gap, moved)
+        if note is not None:
+            getattr(self.get_logger(), note[0])(f"run {self.run_index}: {note[1]}")
 
     def _feed_pressures(self, final: bool = False) -> None:
         from ..model.simulation import Simulator
