@@ -120,10 +120,7 @@ def test_statistics_end_with_the_final_values_on_session_stamps(ros, tmp_path):
         # the final counts arrive although /clock has stopped, without stopping a node
         assert ros.spin_until(lambda: all(has_final(n) for n in nodes), 10.0), \
             [statistics_tables(of(n))[-1:] for n in nodes]
-        ros.spin_for(1.0)
-        idle = len(received)
-        ros.spin_for(1.0)
-        assert len(received) == idle                           # nothing changed: nothing republished
+        ros.spin_for(2.0)          # idle: time for a statistics timer to republish (it must not)
     finally:
         if player is not None:
             player.close()
@@ -131,6 +128,11 @@ def test_statistics_end_with_the_final_values_on_session_stamps(ros, tmp_path):
             proc.close()
     rig_t = read_signals(bag, "rig")["hub_angle"].t
     for name in nodes:
+        # published on change only: no message repeats the values of the one before it (a loaded machine may
+        # deliver some late, or drop some of a burst: neither makes two equal neighbours)
+        tables = statistics_tables(of(name))
+        repeats = [i for i in range(1, len(tables)) if tables[i] == tables[i - 1]]
+        assert len(tables) >= 2 and not repeats, (name, repeats, len(tables))
         messages = [m for m in of(name) if int(statistics_tables([m])[0]["hub_angle"]["rig_samples"]) > 0]
         stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in messages])
         # the session's time base (rig stamps), not the wall clock
@@ -355,6 +357,8 @@ def test_two_rigs_side_by_side_by_namespace(ros, tmp_path):
     each compares only its own rig's samples with its own simulator's; nothing on the global /sim, /rig."""
     import json
 
+    from rclpy.duration import Duration
+
     node = ros.node("two_rigs")
     sent = {"rig_a": 0.5, "rig_b": 0.35}            # s of session per rig
     pubs, reports, procs = {}, {}, {}
@@ -377,7 +381,10 @@ def test_two_rigs_side_by_side_by_namespace(ros, tmp_path):
                 pub.publish(raw)
         for ns in sent:
             assert spin_until_exit(ros, procs[f"sim_{ns}"], 60.0) == 0, procs[f"sim_{ns}"].output
-        time.sleep(0.5)
+        # every rig sample in the comparison's reader (acknowledged, the simulator's outputs too: it exits once
+        # they are) before it is stopped: what was delivered, not how much arrived in some time
+        for pub in pubs.values():
+            assert pub.wait_for_all_acked(Duration(seconds=20)), pub.topic_name
         for ns in sent:
             procs[f"cmp_{ns}"].stop()
     finally:
@@ -416,18 +423,39 @@ def test_default_run_is_usable_with_its_own_clock(ros):
     qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
     observer.create_subscription(DiagnosticArray, STATUS.name, statuses.append, qos)
     sim = start_node("simulator", {}, ros.domain_id)
+
+    def stamp_ns(msg):
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    def past_the_swing():
+        # what the node did, not how much of it arrived here in some time: the hub past 2.1 s, a tick of /clock
+        # and a status from beyond 2 s of simulated time (the last status at start-up has t = 0: a later one is
+        # the periodic republishing of a running model)
+        return (len(hub) and hub.stamps_ns()[-1] >= 2_100_000_000 and clocks
+                and clocks[-1].clock.sec >= 2 and statuses and stamp_ns(statuses[-1]) >= 2_000_000_000)
     try:
-        assert ros.spin_until(lambda: len(hub) and hub.stamps_ns()[-1] >= 2_100_000_000, 60.0), sim.output
+        assert ros.spin_until(past_the_swing, 60.0), sim.output
     finally:
         sim.close()
     assert sim.returncode == 0, sim.output
     ticks = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in clocks])
-    assert ticks.size > 100 and np.all(np.diff(ticks) > 0) and ticks.max() >= 2_000_000_000
+    # every tick on the 1 ms grid of simulated time, in order (the clock QoS keeps the last 100: a subscriber that
+    # falls behind may miss ticks, never get one twice or out of order)
+    period = round(1e9 / CLOCK.rate_hz)
+    assert np.all(ticks % period == 0) and np.all(np.diff(ticks) > 0) and ticks.max() >= 2_000_000_000
     assert set(ticks.tolist()) & set(hub.stamps_ns())               # /clock on the stamps' time base
-    table = {kv.key: kv.value for kv in statuses[-1].status[0].values}
-    assert table["frame"] == "rigid" and "strain_beam1" in table["not_modelled"]
-    stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in statuses]
-    assert len(stamps) > 5 and all(b > a for a, b in zip(stamps, stamps[1:])), stamps
+    tables = [{kv.key: kv.value for kv in m.status[0].values} for m in statuses]
+    assert tables[-1]["frame"] == "rigid" and "strain_beam1" in tables[-1]["not_modelled"]
+    stamps = [stamp_ns(m) for m in statuses]
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), stamps    # never repeated, never back
+    # stamped with the simulated time they report (a state change at an unchanged time: 1 ns after the last
+    # status; idle, waiting and running at t = 0 are 0, 1 and 2 ns)
+    for stamp, table in zip(stamps, tables):
+        assert 0 <= stamp - round(float(table["sim_time_s"]) * 1e9) <= 2, (stamp, table["sim_time_s"])
+    assert tables[-1]["state"] == "running"
+    order = ["idle", "waiting", "running"]                           # states only go forward in one run
+    seen = [order.index(table["state"]) for table in tables]
+    assert seen == sorted(seen), [table["state"] for table in tables]
     assert "are 0 by construction" in sim.output and "until stopped" in sim.output
 
 

@@ -135,7 +135,10 @@ def test_loop_restamped_and_original(ros, tmp_path):
     b = start_node("bag_player", {"bag_path": bag, "loop": True, "rate": 4.0, "loop_restamp": False,
                                   "topics": [PRESSURE.name], "wait_for_subscribers": 1}, ros.domain_id)
     try:
-        assert ros.spin_until(lambda: len(restamped) >= 3 * n and len(original) >= 3 * n, 40.0), a.output + b.output
+        # three passes of each, and /clock into the third pass of the restamped one (ticks, not how many of them
+        # arrived: the clock QoS keeps the last 100, so a subscriber that falls behind may miss some)
+        assert ros.spin_until(lambda: len(restamped) >= 3 * n and len(original) >= 3 * n and clocks
+                              and clock_ns(clocks[-1]) >= restamped.stamps_ns()[2 * n], 40.0), a.output + b.output
         a.stop()
         b.stop()
         assert a.returncode == 0 and b.returncode == 0, a.output + b.output
@@ -150,7 +153,7 @@ def test_loop_restamped_and_original(ros, tmp_path):
     recorded = [raw for _, raw in bag_messages(bag, PRESSURE.name)]
     assert original.data[:3 * n] == recorded * 3
     ticks = [clock_ns(m) for m in clocks]
-    assert len(ticks) > 2 * n and all(b > a for a, b in zip(ticks, ticks[1:]))
+    assert ticks[-1] >= s[2 * n] and all(b > a for a, b in zip(ticks, ticks[1:]))       # time goes on, in order
     assert "time continues" in a.output and "time jumps back" in b.output
 
 

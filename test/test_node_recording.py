@@ -57,7 +57,10 @@ def test_recorder_killed_mid_session_keeps_what_it_flushed(ros, tmp_path):
             if len(checkpoints) >= 3 and count >= 1500:
                 break
         os.killpg(recorder.pgid, signal.SIGKILL)
-        ros.spin_for(0.5)
+        recorder.wait(10.0)
+        recorded = [raw for _, raw in bag_messages(bag, RIG_HUB.name)]   # the bag does not change any more
+        # the session goes on (looped) past what the killed recorder holds: wait for it here, not for a time
+        assert ros.spin_until(lambda: len(seen) > len(recorded), 30.0), (len(seen), len(recorded))
         player.stop()
         assert spin_until_quiet(ros, seen)
     finally:
@@ -68,7 +71,6 @@ def test_recorder_killed_mid_session_keeps_what_it_flushed(ros, tmp_path):
     assert len(checkpoints) >= 3, checkpoints                     # periodic: readable while it records
     contents = bag_contents(bag)                                  # opens as it is: no reindex needed
     assert contents.custom.get("shell_manipulator_sim.recording") == "open"
-    recorded = [raw for _, raw in bag_messages(bag, RIG_HUB.name)]
     assert checkpoints[-1] <= len(recorded) < len(seen), (checkpoints, len(recorded), len(seen))
     assert recorded == seen.data[:len(recorded)]                  # the session's start, in order, intact
     first_pass = {name: [r for _, r in bag_messages(LUFFING, name)] for name in contents.topics}

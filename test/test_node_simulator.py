@@ -28,6 +28,7 @@ RIG_PA, RIG_PB = CATALOG.topic("rig", "pressure_rodless"), CATALOG.topic("rig", 
 SIM_SIGNAL_TOPICS = [t for t in CATALOG.topics("sim") if t.signals]
 DEEP = 10000
 HUB_ANGLE_RIG_BOUND_DEG = 0.05     # pressure-driven replay vs the rig's encoder (offline: 0.011 deg measured)
+PACE_SLACK_S = 0.005               # system vs monotonic clock over a 2 s run (NTP slews by < 0.5 ms/s)
 REPLAY_BOUND_RAD = 1e-5            # node vs offline pressure-driven simulation (chunking only: 5e-7 measured)
 
 
@@ -96,6 +97,8 @@ def test_valve_run_recorded_matches_offline_simulate(ros, tmp_path):
     # never faster than real time (slower only when the machine cannot keep up; the node logs what it achieved)
     achieved = float(re.search(r"run 1 done: .* \(real-time factor ([0-9.]+)", sim.output).group(1))
     assert 0.0 < achieved <= 1.02, sim.output
+    # the system time at which the run started (its log line), before the pace's origin
+    started = float(re.search(r"\[INFO\] \[([0-9.]+)\] \[simulator\]: run 1 started", sim.output).group(1))
     params = load_params()
     offline = simulate(params, duration=duration)
     signals = read_signals(bag, "sim")
@@ -108,13 +111,13 @@ def test_valve_run_recorded_matches_offline_simulate(ros, tmp_path):
         np.testing.assert_array_equal(np.diff(stamps_ns), round(1e9 / spec.rate_hz))   # monotonic, on the grid
         assert stamps_ns[0] == 0 and stamps_ns[-1] == round(duration * 1e9)
         # paced at rate 1: the node's own real-time factor (asserted above, <= 1.02) is the measure of its pace;
-        # here only that the recording was received paced, not at once. The receive times are the recorder's:
-        # it takes a topic in bursts (the node publishes each advance, up to max_chunk, at once; a late match: the
-        # queued history at once; a stalled reader catches up), which put the whole-run rate at 1.2-1.27 kHz at
-        # real-time factors of 0.97-0.995 with the suite running beside it; an unpaced node comes 10-100x too fast
+        # here that the recording was received paced, not at once: no sample arrived before the wall time of
+        # its stamp after the run started (receive times, the recorder's log times, may come later and in
+        # bursts: a late match, a stalled reader catching up; never earlier). An unpaced node sends the whole
+        # run within a fraction of a second of its start. The slack covers system vs monotonic clock.
         logs = np.array([log for log, _ in messages]) * 1e-9
-        wall_rate = (len(logs) - 1) / (logs[-1] - logs[0])
-        assert wall_rate <= 2.0 * spec.rate_hz, (spec.name, wall_rate, achieved)
+        after_due = logs - stamps_ns * 1e-9 - started
+        assert after_due.min() >= -PACE_SLACK_S, (spec.name, after_due.min(), achieved)
     assert offline.t.size == n
     for key, series in signals.items():
         np.testing.assert_allclose(series.t, offline.t, rtol=0, atol=1e-9)

@@ -101,7 +101,7 @@ def run(quick: bool = False, rate: float = 1.0, node_params: dict | None = None,
 
 
 def _batch_rows(data: bytes) -> np.ndarray:
-    """The (n, 4) rows of a raw _error_batch message as the node writes it (nodes._common.SampleBatchEncoder):
+    """The (n, 4) rows of a raw _error_batch message as the node writes it (live.cdr.SampleBatchEncoder):
     n = dim[0].size, at byte 20 after the "sample" label; the data are the trailing 4n float64."""
     rows = struct.unpack_from("<I", data, 20)[0]
     return np.frombuffer(data, "<f8", rows * 4, len(data) - rows * 32).reshape(rows, 4)
