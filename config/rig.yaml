@@ -1,4 +1,14 @@
-# Rig parameters of the shell manipulator (model-reference.md §7). SI units throughout.
+# Rig parameters of the shell manipulator (model-reference.md §7), the defaults. SI units throughout.
+# The seed's stated values [S] as stated; the guessed ones [G] that move the seed's Sec. 5-6 figures calibrated
+# against them within stated bounds (issue 18, studies/seed_calibration.py PARAMETERS; docs/seed-fidelity.md §5):
+#   shell-manipulator study seed --calibrate DIR --calibration-budget 10,10 --calibration-members 2
+#     --calibration-weight peak_radial_N.right.c0.5=0 --calibration-weight right_permanent_contact_s=0
+#     --calibration-start <best of a first run with every figure weighted 1, --calibration-budget 12,12>
+# (cost 7.19 -> 1.60 -> 0.0066). Each calibrated line says so and keeps the reconstruction's value beside it;
+# the reconstruction as a whole is config/rig_reconstruction.yaml (the luffing sample bags were emulated with it).
+# Figures with the flexible frame (`--set effects.flexible_frame=true`), loaded, c = 0.025 / 0.1 / 0.5 mm:
+# peak radial left 3050 / 3522 / 3920 N (seed 3253 / 3650 / 3811), right 1306 / 1657 / 1853 N (seed 1283 /
+# 1670 / 4478); axial peaks 218 / 113 N at 0.025 mm (0.07 / 0.09 of the radial; reconstruction 1770 / 2046 N).
 # Tags from the reference: [S] stated in the seed paper, [L] literature, [G] engineering guess, [C] calculated.
 # Global frame: X horizontal, Y up (gravity -Y), Z along the hub axis. Frame-local: x along the arm from the
 # hub axis, y in-plane normal. Left hub (H1, cylinder side) at z = +b, right hub (H2) at z = -b.
@@ -12,17 +22,21 @@ structure:
   section:                           # tube 100 x 60 x 5 [G], properties [C]
     area: 1.5e-3
     inertia_in_plane: 1.963e-6
-    inertia_out_of_plane: 8.63e-7
+    inertia_out_of_plane: 2.862731186013223e-6   # [G, calibrated: study seed --calibrate]; one tube 8.63e-7 [C]: the seed's frame is
+                                     # "rectangular tubular trusses", laterally stiffer than one tube (bound 10x)
     height: 0.100
     width: 0.060
     torsion_constant: 1.82e-6        # Bredt: 4 A_m^2 t / s_m, A_m = 0.095 x 0.055, t = 5 mm [C]
-  hub_half_span: 0.40                # b [G]; beam 3 spans 2b = 0.80 m
+  hub_half_span: 0.43374696390887135   # b [G, calibrated: study seed --calibrate] (was 0.40); beam 3 spans 2b
   arm_root_x: 0.05                   # beams 1, 2 start at the hub rim [G]
   arm_length: 0.85                   # beams 1, 2 [G]; beam 3 therefore at x = 0.90 m
   tail_beam_length: 0.30             # beam 4 [G]
-  hub_mass: 15.0                     # each [G]
+  hub_mass: 17.263180705129027       # each [G, calibrated: study seed --calibrate] (was 15)
   hub_inertia: 0.06                  # each [G]
-  ramming_mass: {mass: 120.0, inertia: 3.0, position: [0.62, 0.10]}   # [G]
+  ramming_mass:
+    mass: 160.0                      # [G, calibrated: study seed --calibrate] (was 120; at the upper bound of 60-160)
+    inertia: 3.0                     # [G]
+    position: [0.5359477290619834, 0.10]   # x [G, calibrated: study seed --calibrate] (was 0.62), y [G]
   shell: {mass: 45.0, inertia: 0.14, position: [0.65, 0.18]}          # 155 mm class round [G]
   modal_damping_ratio: 0.015         # [G]
   modes_per_beam: 2                  # [G]
@@ -34,7 +48,7 @@ joints:
   journal_radius: 0.025              # Ø50 H7/f7 [G]
   radial_clearance: 2.5e-5           # median of the fit tolerance [S]
   axial_clearance: 1.0e-4            # [S]
-  contact_length: 0.040              # L [G]
+  contact_length: 0.028268890264612302   # L [G, calibrated: study seed --calibrate] (was 0.040)
   closing_ring_radius: 0.035         # r_0b [G]
   annulus_inner_radius: 0.025        # [G]
   youngs_modulus: 206.0e9
@@ -43,29 +57,32 @@ joints:
   contact_law: conformal             # conformal | elastic_foundation | pereira | lankarani_nikravesh
   damping_law: flores                # flores | lankarani_nikravesh | hu_guo | gonthier
   impact_velocity_floor: 1.0e-3      # [G]
-  axial_stiffness: 5.0e9             # K_a, flat-punch equivalent of the annulus [G]
+  axial_stiffness: 166841338.10031608   # K_a [G, calibrated: study seed --calibrate]; the rigid flat-punch annulus 5e9 is the upper bound, a
+                                     # closing ring bending as a plate or a thrust washer is 1-2 decades softer
   axial_damping_law: hu_guo
   friction_coefficient: 0.1          # [L-typical]
   friction_v0: 1.0e-4
   friction_v1: 1.0e-3
   # Flexible frame: how a bearing holds its hub's tilt about X, Y: free (seed, "misalignment neglected") |
   # compliant | locked. compliant (with free play) because a 40 mm bearing at c = 25 um lets the journal tilt
-  # only 2c/L = 1.25e-3 rad, while free hubs sag 5.4e-3 rad under gravity alone (the journal would cut 84 um
-  # into the bore), and locked makes 40 mm bearings carry ~440 N m. It is also the only model whose load split
-  # follows the paper's trend: the right joint's share and peak rise with clearance (1058/1234/1676 N at
-  # 0.025/0.1/0.5 mm; free 1401/1432/1678, locked 966/879/679; paper 1283/1670/4478); free is closer to the
-  # paper's absolute peaks at 0.025 mm (left 3266 vs compliant 2782, paper 3253 N).
+  # only 2c/L = 1.25e-3 rad (40 mm reconstruction; 1.77e-3 at the calibrated 28 mm), while free hubs sag
+  # 5.4e-3 rad under gravity alone (the journal would cut 84 um into the bore), and locked makes 40 mm bearings
+  # carry ~440 N m. It is also the only model whose load split follows the paper's trend (reconstruction): the
+  # right joint's share and peak rise with clearance (1058/1234/1676 N at 0.025/0.1/0.5 mm; free
+  # 1401/1432/1678, locked 966/879/679; paper 1283/1670/4478).
   tilt_model: compliant
-  tilt_stiffness: 2.0e5              # K_n L^2 / 12 of the line contact, K_n = 1.5e9 N/m at 1 kN, c = 25 um [C]
-  tilt_free_play: true               # moment only beyond a tilt of 2 c / L (1.25e-3 rad at c = 25 um) [G]
+  tilt_stiffness: 65135.81450265335  # [G, calibrated: study seed --calibrate]; was K_n L^2 / 12 = 2e5 of the line contact (K_n = 1.5e9 N/m
+                                     # at 1 kN, c = 25 um, L = 40 mm) [C], bounds 2e4-2e6
+  tilt_free_play: true               # moment only beyond a tilt of 2 c / L (1.77e-3 rad at c = 25 um) [G]
 
 hydraulics:
   bore_diameter: 0.050               # [G]
   rod_diameter: 0.028
   stroke: 0.320                      # [G] (reference: 300 mm; the 55° swing uses 0.3075 m)
-  rod_attachment: [0.34, 0.09]       # point B on beam 1, frame-local [G]
+  rod_attachment: [0.33525725706463755, 0.09]   # point B on beam 1, frame-local: x [G, calibrated: study seed --calibrate] (was 0.34), y [G]
   support_position: [-0.22, -0.74]   # point A, global [G]
-  support_axial_offset: 0.005       # A sits 5 mm further out in Z than B: small axial joint load [G]
+  support_axial_offset: 0.009907053187219919   # A further out in Z than B: small axial joint load [G, calibrated: study seed --calibrate]
+                                     # (was 0.005; at the upper bound of 0-0.01, weakly determined)
   support_stiffness: [6.4e7, 6.4e7, 6.4e7]   # Kx, Ky, Kz; "6.4x10^? N/m" in the seed [G]
   support_mass: 4.0                  # [G]
   support_damping_ratio: 0.05        # [G]

@@ -418,7 +418,8 @@ def test_rig_beams_from_the_parameter_file():
     # beam 4 points toward the axis: compressed by the centrifugal load (D < 0), beams 1, 2 stretched
     assert np.all(np.diag(rig.tail_frame.stiffening_centrifugal) < 0)
     assert np.all(np.diag(rig.arm_frame.stiffening_centrifugal) > 0)
-    assert rig.rod_attachment == pytest.approx((0.34 - s.arm_root_x, 0.09))
+    h = params.hydraulics
+    assert rig.rod_attachment == pytest.approx((h.rod_attachment[0] - s.arm_root_x, h.rod_attachment[1]))
     zero = bm.rig_beams(replace_params(params, {"effects.dynamic_stiffening": False}))
     assert np.allclose(zero.arm_frame.stiffening_centrifugal, 0.0)
     arrays = rig.arm_frame.arrays()

@@ -167,6 +167,30 @@ def test_fluid_friction_lag_above_v_b(base):
     assert difference(0.1) == pytest.approx(-2 * f.k2 * f.T_c * a, rel=0.05)
 
 
+def test_fluid_friction_lag_puts_decelerating_branch_above_just_below_v_b(base):
+    # issue 26: at 8 rad/s the decelerating branch of the 5-55 mm/s sinusoid rises above the accelerating one
+    # just below v_b. That is the seed's model (model-reference §5.1, T_c dF_v/dt = k2 v - F_v, Tran et al.
+    # 2012), not a limit of ours: the film's gap F_c (tau_hp + tau_hn) dh_ss/dt closes as h_ss saturates at
+    # v_b, the lag of the fluid friction does not. F_v enters the force additively and its state depends on
+    # v alone, so the gap with the lag is the gap with a short one (T_c = 0.1 ms, what RK4 at 0.1 ms steps keeps
+    # stable) plus the difference of the first-order filters' hysteresis at the same v,
+    # lag(T) = -2 k2 v_amp sin(omega t) omega T / (1 + (omega T)^2).
+    f = base.friction
+    omega, v_mid, v_amp = 8.0, 0.03, 0.025
+    with_lag = sinusoid_branches(fr.friction_vector(base), omega)
+    short = 1e-4
+    no_lag = sinusoid_branches(vector(base, T_c=short), omega)
+
+    def lag(v, T):
+        s = math.sqrt(1.0 - ((v - v_mid) / v_amp) ** 2)
+        return -2.0 * f.k2 * v_amp * s * omega * T / (1.0 + (omega * T) ** 2)
+    for v in (0.02, 0.03, 0.04, 0.045, 0.048, 0.05, 0.052, 0.054):
+        assert with_lag(v) - no_lag(v) == pytest.approx(lag(v, f.T_c) - lag(v, short), rel=0.02, abs=0.05), v
+        assert no_lag(v) > 0.3, v                        # the film alone: decelerating lower up to 54 mm/s
+    # with the lag the branches cross between 45 mm/s and v_b (measured: 48.9 mm/s)
+    assert with_lag(0.045) > 1.0 and with_lag(0.05) < -0.5 < 0.0 < with_lag(0.048)
+
+
 # ---- presliding hysteresis --------------------------------------------------------------------------------
 
 def test_presliding_hysteresis_matches_analytic_loop(base):

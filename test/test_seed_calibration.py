@@ -12,7 +12,8 @@ import pytest
 from shell_manipulator_sim.studies import seed_calibration as sc
 from shell_manipulator_sim.params import load_params
 
-CALIBRATED = Path(__file__).resolve().parent.parent / "config" / "rig_seed_calibrated.yaml"
+CONFIG = Path(__file__).resolve().parent.parent / "config"
+RECONSTRUCTION = CONFIG / "rig_reconstruction.yaml"     # the G-tagged values before the calibration (issue 26)
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +78,10 @@ def synthetic_map(optimum_mass=95.0, optimum_ka=2e8):
     return mapper
 
 
-def test_calibration_finds_the_synthetic_optimum_and_sensitivity_points_the_right_way(params, tmp_path):
+def test_calibration_finds_the_synthetic_optimum_and_sensitivity_points_the_right_way(tmp_path):
+    # started from the reconstruction: the calibrated defaults have the ramming mass at its upper bound, where
+    # the sensitivity's upper point is the start itself
+    params = load_params(RECONSTRUCTION)
     cal = sc.SeedCalibration(params, members=2, parameters=[cp for cp in sc.PARAMETERS
                                                               if cp.key in ("structure.ramming_mass.mass",
                                                                             "joints.axial_stiffness",
@@ -111,31 +115,37 @@ def test_rejected_parameter_sets_are_bad_points_not_errors(params):
     assert sc.set_figures([[out]]) == {"failed": 1.0}
 
 
-def test_calibrated_file_changes_only_calibrated_parameters_within_their_bounds(params):
+def test_default_file_changes_only_calibrated_parameters_within_their_bounds(params):
+    """The defaults (config/rig.yaml) are the reconstruction with the calibrated G-tagged values: every other
+    value, the seed's stated ones included, unchanged; each calibrated line of the file tagged so."""
     from shell_manipulator_sim.params import params_table
 
-    calibrated = load_params(CALIBRATED)
-    values = sc.current_values(calibrated)
+    values = sc.current_values(params)
     for cp in sc.PARAMETERS:
         assert cp.lower <= values[cp.key] <= cp.upper, cp.key
-    base = {row[0]: row[1] for row in params_table(params)}
-    changed = {row[0] for row in params_table(calibrated) if base.get(row[0]) != row[1]}
+    reconstruction = load_params(RECONSTRUCTION)
+    base = {row[0]: row[1] for row in params_table(reconstruction)}
+    changed = {row[0] for row in params_table(params) if base.get(row[0]) != row[1]}
     allowed = {cp.key.rsplit(".", 1)[0] if cp.key.rsplit(".", 1)[-1].isdigit() else cp.key for cp in sc.PARAMETERS}
-    assert changed <= allowed | {"effects.flexible_frame"}, changed - allowed
-    assert calibrated.effects.flexible_frame
+    assert changed == allowed, changed ^ allowed       # every calibrated parameter moved, nothing else
+    assert not params.effects.flexible_frame           # the default frame stays rigid (fast); the seed's is flexible
+    tagged = [line for line in (CONFIG / "rig.yaml").read_text().splitlines()
+              if "[G, calibrated: study seed --calibrate]" in line and not line.lstrip().startswith("#")]
+    assert len(tagged) == len(sc.PARAMETERS)
 
 
 def test_calibrated_axial_force_is_far_less_than_the_radial(params):
     """The mechanism of docs/seed-fidelity.md §2 in one pair of runs (c = 0.025 mm, loaded, 2 s): with the
-    defaults the splaying frame rattles its hubs against the flanges (axial peaks above the radial on the
-    right); the calibrated stiffer frame and softer annulus bring both below a quarter of the radial peaks."""
+    reconstruction the splaying frame rattles its hubs against the flanges (axial peaks above the radial on the
+    right); the calibrated (default) stiffer frame and softer annulus bring both below a quarter of the radial peaks."""
     from shell_manipulator_sim.model.simulation import simulate
     from shell_manipulator_sim.params import replace_params
 
-    calibrated = load_params(CALIBRATED)
+    flexible = {"effects.flexible_frame": True}
     ratios = {}
-    for name, p in (("default", replace_params(params, {"effects.flexible_frame": True})), ("calibrated", calibrated)):
+    for name, p in (("reconstruction", load_params(RECONSTRUCTION, flexible.items())),
+                    ("calibrated", replace_params(params, flexible))):
         st = simulate(p, 2.0).stats
         ratios[name] = {s: st["max_axial_force_N"][s] / st["max_radial_force_N"][s] for s in ("left", "right")}
-    assert ratios["default"]["right"] > 1.0
+    assert ratios["reconstruction"]["right"] > 1.0
     assert max(ratios["calibrated"].values()) < sc.FAR_LESS

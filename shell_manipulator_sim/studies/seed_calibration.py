@@ -370,9 +370,9 @@ def calibrated_params_yaml(params, result: CalibrationResult, command: str = "")
     from ..params import params_to_yaml, replace_params
 
     p = replace_params(apply_values(params, result.best.values), {"effects.flexible_frame": True})
-    lines = ["# Rig parameters calibrated against the seed's reported figures (issue 18): NOT the defaults.",
-             "# Use it to reproduce the seed's Sec. 5.2 / 6 behaviour (`shell-manipulator study seed --params <this>`);",
-             "# config/rig.yaml stays the base model of the emulated rig and of identification / refine.",
+    lines = ["# Rig parameters calibrated against the seed's reported figures (issues 18, 26), flexible frame on.",
+             "# config/rig.yaml holds the shipped calibration (its calibrated lines are tagged so; the reconstruction",
+             "# is config/rig_reconstruction.yaml); `study seed --params <this>` shows this set's figures.",
              f"# Made by `{command or 'shell-manipulator study seed --calibrate DIR'}`",
              f"# ({result.settings}), {result.evaluations} parameter sets.",
              "# Calibrated (G-tagged, model-reference §7), start -> calibrated [bounds]:"]
