@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -41,10 +42,13 @@ def mass_matrix(bv, q):
     return W
 
 
-def test_inertia_properties_match_the_parameter_set(params):
-    # model-reference §7.1 [C]: 182.9 / 227.9 kg, x_G 0.519 / 0.545 m, J_axis 65.8 / 86.4 kg m^2
+def test_inertia_properties_match_the_parameter_set():
+    # model-reference §7.1 [C]: 182.9 / 227.9 kg, x_G 0.519 / 0.545 m, J_axis 65.8 / 86.4 kg m^2, the figures of
+    # the reference's reconstruction (config/rig_reconstruction.yaml; the defaults carry the seed-calibrated
+    # masses and geometry, issue 26)
+    reconstruction = load_params(Path(__file__).resolve().parent.parent / "config" / "rig_reconstruction.yaml")
     for shell, mass, x_g, j in ((False, 182.9, 0.519, 65.8), (True, 227.9, 0.545, 86.4)):
-        props = fr.frame_properties(replace_params(params, {"effects.shell_load": shell}))
+        props = fr.frame_properties(replace_params(reconstruction, {"effects.shell_load": shell}))
         assert props.mass == pytest.approx(mass, abs=0.1)
         assert props.centre_of_mass[0] == pytest.approx(x_g, abs=1e-3)
         assert props.axis_inertia == pytest.approx(j, abs=0.1)
@@ -159,7 +163,9 @@ def test_static_journal_loads_match_a_hand_force_balance(params, shell):
     # the cylinder side carries more: left ~ |F_C + W/2|, right ~ W/2 (model-reference §7.5)
     assert np.linalg.norm(exp_left) > 1.5 * np.linalg.norm(exp_right)
     if shell:
-        assert 2300 < np.linalg.norm(exp_left) < 2600 and 1050 < np.linalg.norm(exp_right) < 1200
+        # the defaults' magnitudes (hand balance 2559 / 1335 N with the seed-calibrated 160 kg ramming mass;
+        # 2386 / 1115 N with config/rig_reconstruction.yaml's 120 kg)
+        assert 2450 < np.linalg.norm(exp_left) < 2700 and 1250 < np.linalg.norm(exp_right) < 1420
 
 
 CONSERVATIVE = {"joints.restitution": 1.0, "effects.joint_friction": False, "effects.cylinder_friction": False,

@@ -149,3 +149,23 @@ def test_calibrated_axial_force_is_far_less_than_the_radial(params):
         ratios[name] = {s: st["max_axial_force_N"][s] / st["max_radial_force_N"][s] for s in ("left", "right")}
     assert ratios["reconstruction"]["right"] > 1.0
     assert max(ratios["calibrated"].values()) < sc.FAR_LESS
+
+
+def test_defaults_with_the_flexible_frame_give_the_seeds_fig_21_left_peaks_and_axial_far_less(params):
+    """Issue 26, done when: the defaults (config/rig.yaml, the seed-calibrated set) with the seed's flexible
+    frame, loaded, 2 s: the Fig. 21 left peaks within 10 % of the seed's at c = 0.025 / 0.1 / 0.5 mm (measured
+    3050 / 3522 / 3920 N: -6 / -4 / +3 %), growing with the clearance on both joints, and at the design
+    clearance the axial peaks below 0.2 of the radial ones (measured 218 / 113 N: 0.07 / 0.09)."""
+    from shell_manipulator_sim.model.simulation import simulate
+    from shell_manipulator_sim.params import replace_params
+
+    stats = {c: simulate(replace_params(params, {"effects.flexible_frame": True,
+                                                 "joints.radial_clearance": c}), 2.0).stats for c in sc.CLEARANCES}
+    for k, c in enumerate(sc.CLEARANCES):
+        assert stats[c]["max_radial_force_N"]["left"] == pytest.approx(sc.SEED_PEAKS["left"][k], rel=0.10), c
+    for side in ("left", "right"):
+        peaks = [stats[c]["max_radial_force_N"][side] for c in sc.CLEARANCES]
+        assert peaks[0] < peaks[1] < peaks[2], (side, peaks)
+    design = stats[sc.CLEARANCES[0]]
+    for side in ("left", "right"):
+        assert design["max_axial_force_N"][side] < 0.2 * design["max_radial_force_N"][side], side
