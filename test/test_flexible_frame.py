@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.linalg import eigh
@@ -18,7 +20,12 @@ from shell_manipulator_sim.params import load_params, replace_params
 
 @pytest.fixture(scope="module")
 def params():
-    return replace_params(load_params(), {"effects.flexible_frame": True})
+    # the physics of the flexible frame against the FE and the figures measured on the reconstruction
+    # (config/rig_reconstruction.yaml: lowest mode 15-21 Hz, tilt springs engaged at 0.1 mm, locked loads
+    # 1755 / 572 N); the seed-calibrated defaults' softer tilt springs and shorter bearings move those
+    # figures (linear-tilt lowest mode 10.5 Hz, no tilt moment within the free play at 0.1 mm), not the physics
+    reconstruction = Path(__file__).resolve().parent.parent / "config" / "rig_reconstruction.yaml"
+    return load_params(reconstruction, [("effects.flexible_frame", True)])
 
 
 @pytest.fixture(scope="module")
