@@ -17,7 +17,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 BAGS = ROOT / "bags"
-RECONSTRUCTION = ROOT / "config" / "rig_reconstruction.yaml"   # the rig file the bags were emulated with
 
 # name -> (session, injected effects, seed)
 SAMPLE_BAGS: dict[str, tuple[str, dict[str, float], int]] = {
@@ -35,9 +34,7 @@ def emulate(name: str):
     from shell_manipulator_sim.rig.sessions import emulate_session
 
     session, effects, seed = SAMPLE_BAGS[name]
-    # the bags were recorded on the reconstruction (config/rig_reconstruction.yaml), not the seed-calibrated
-    # defaults (issue 26): the friction sessions do not see the difference, the luffing sessions do
-    params = replace_params(load_params(RECONSTRUCTION), {"solver.reproducible": True})
+    params = replace_params(load_params(), {"solver.reproducible": True})
     return emulate_session(session, effects, seed=seed, params=params)
 
 

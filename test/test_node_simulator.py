@@ -27,7 +27,7 @@ CLOCK = CATALOG.clock()
 RIG_PA, RIG_PB = CATALOG.topic("rig", "pressure_rodless"), CATALOG.topic("rig", "pressure_rod")
 SIM_SIGNAL_TOPICS = [t for t in CATALOG.topics("sim") if t.signals]
 DEEP = 10000
-HUB_ANGLE_RIG_BOUND_DEG = 0.05     # pressure-driven replay vs the rig's encoder (offline: 0.011 deg measured)
+HUB_ANGLE_RIG_BOUND_DEG = 0.05     # pressure-driven replay vs the rig's encoder (offline: 0.0073 deg measured)
 PACE_SLACK_S = 0.005               # system vs monotonic clock over a 2 s run (NTP slews by < 0.5 ms/s)
 REPLAY_BOUND_RAD = 1e-5            # node vs offline pressure-driven simulation (chunking only: 5e-7 measured)
 
