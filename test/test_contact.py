@@ -82,8 +82,12 @@ def test_conformal_law_limits_and_seed_magnitude(params):
     # delta >> c: F -> (pi/2) E* L delta / sqrt(2)
     d = 1e4 * c
     assert ct.radial_elastic_force(d, jp) == pytest.approx(0.5 * math.pi * E * L * d / math.sqrt(2), rel=1e-4)
-    # model-reference §2.4: 3253 N needs about 2.3 um at c = 0.025 mm, L = 40 mm
-    assert 3000 < ct.radial_elastic_force(2.3e-6, jp) < 3500
+    # model-reference §2.4: 3253 N needs about 2.3 um at c = 0.025 mm, L = 40 mm (the reconstruction's L; the
+    # calibrated default is 28.3 mm, the force scales with L)
+    jp40 = joint(params, contact_length=0.040)
+    assert 3000 < ct.radial_elastic_force(2.3e-6, jp40) < 3500
+    assert ct.radial_elastic_force(2.3e-6, jp) == pytest.approx(
+        ct.radial_elastic_force(2.3e-6, jp40) * params.joints.contact_length / 0.040, rel=1e-9)
     assert ct.radial_elastic_force(0.0, jp) == 0.0 and ct.radial_elastic_force(-1e-6, jp) == 0.0
 
 
