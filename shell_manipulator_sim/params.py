@@ -348,6 +348,17 @@ def default_params_path() -> Path:
     return resources.config_dir() / "rig.yaml"
 
 
+def resolve_params_path(path: str | Path) -> Path:
+    """A rig file's path; a bare name that is no file (no folder, no suffix) names a shipped alternative,
+    config/rig_<name>.yaml (`--params reconstruction`: the reconstruction before the seed calibration)."""
+    path = Path(path)
+    if not path.exists() and path.parent == Path(".") and not path.suffix:
+        shipped = resources.config_dir() / f"rig_{path.name}.yaml"
+        if shipped.is_file():
+            return shipped
+    return path
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """'a.b.c=value' -> ('a.b.c', value), with the value read as YAML (numbers, booleans, lists)."""
     key, sep, value = text.partition("=")
@@ -358,7 +369,7 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 def load_params(path: str | Path | None = None, overrides: Iterable[str | tuple[str, Any]] = ()) -> RigParams:
     """Load and validate a rig parameter file; `overrides` are 'dotted.key=value' strings or pairs."""
-    path = Path(path) if path is not None else default_params_path()
+    path = resolve_params_path(path) if path is not None else default_params_path()
     raw = load_yaml(path)
     if not isinstance(raw, dict):
         raise ConfigError(str(path), "", "must be a mapping of sections")

@@ -151,3 +151,20 @@ def test_unknown_extension_is_config_error():
     with pytest.raises(ConfigError) as info:
         load_params(overrides=["extensions.magic={enabled: true}"])
     assert info.value.key == "extensions.magic" and "unknown extension" in info.value.message
+
+
+def test_a_bare_name_loads_a_shipped_alternative_rig_file(tmp_path, monkeypatch):
+    """`--params reconstruction` is config/rig_reconstruction.yaml (issue 26); a file of that name in the working
+    folder wins, an unknown name stays a missing file."""
+    from shell_manipulator_sim.errors import ConfigError
+    from shell_manipulator_sim.params import load_params, params_table
+
+    shipped = load_params(default_params_path().parent / "rig_reconstruction.yaml")
+    monkeypatch.chdir(tmp_path)
+    named = load_params("reconstruction")
+    assert params_table(named) == params_table(shipped)
+    assert named.structure.ramming_mass.mass != load_params().structure.ramming_mass.mass
+    (tmp_path / "reconstruction").write_text(default_params_path().read_text())
+    assert params_table(load_params("reconstruction")) == params_table(load_params())
+    with pytest.raises(ConfigError, match="file not found"):
+        load_params("no_such_rig")

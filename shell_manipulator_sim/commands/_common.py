@@ -11,7 +11,8 @@ from ..jsonio import _finite, _json_default, to_json  # noqa: F401 (the commands
 
 
 def add_params_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--params", metavar="FILE", help="rig parameter file (default: config/rig.yaml)")
+    parser.add_argument("--params", metavar="FILE", help="rig parameter file (default: config/rig.yaml), or a shipped "
+                        "alternative by name: reconstruction (config/rig_reconstruction.yaml)")
     parser.add_argument("--set", metavar="dotted.key=value", action="append", default=[], dest="overrides",
                         help="override one parameter, e.g. --set joints.radial_clearance=1e-4 (repeatable)")
 
