@@ -316,10 +316,19 @@ class ForceBalance:
     session_offsets: Mapping[str, float] = spec("N", default={}, doc="per-session offsets of a pooled fit, by "
                                                                       "session (bag directory name)")
     sessions: tuple[str, ...] = spec(default=[], doc="the sessions it was identified from")
+    # the identification's conditioning and compared speeds (identify/compared.py): refine and compare condition
+    # and compare the friction force as identify-friction did, so the three give one error for one model
+    differentiator: str = spec(default="", doc="how velocity and acceleration were obtained: central (the "
+                                               "least-squares Butterworth, central differences) or td (the "
+                                               "tracking differentiator); empty: not stated")
+    min_speed: float = spec("m/s", ge=0.0, default=0.0, doc="slowest compared speed of the identification's "
+                                                            "errors (rad/s on a rotary bench; 0: not stated)")
 
     def validate(self) -> None:
         from .identify.names import BALANCE_TERMS
 
+        if self.differentiator not in ("", "central", "td"):
+            raise ValueError("differentiator: must be central, td or empty")
         for name in self.values:
             if name not in BALANCE_TERMS:
                 raise ValueError(f"values.{name}: not a force-balance term ({', '.join(BALANCE_TERMS)})")

@@ -184,8 +184,14 @@ def _print_report(result, args, figures, truth_errors=None) -> None:
         header.append("vs truth")
     print(format_table((*header, "not identified: why"), rows))
     force = "N" if result.data.get("motion", "linear") == "linear" else "N*m"
-    print(f"mean |force error| {result.mean_abs_error_N:.4g} {force}, RMSE {result.rmse_N:.4g} {force}, "
+    print(f"mean |force error| {result.mean_abs_error_N:.4g} {force} (the fitness, every matching point), "
           f"{result.evaluations} evaluations, {result.wall_time_s:.1f} s")
+    if "min_speed" in result.data:
+        from ..identify.names import speed_text
+
+        print(f"RMSE {result.rmse_N:.4g} {force} on the {result.data['compared_points']} compared points (|v| >= "
+              f"{speed_text(result.data['min_speed'], result.data.get('motion', 'linear'))}: "
+              f"{result.data['speed_reason']}; refine and compare compare the same points)")
     from ..identify.noise import noise_text
 
     if result.noise:

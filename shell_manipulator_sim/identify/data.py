@@ -159,6 +159,15 @@ def central_derivatives(x: np.ndarray, rate: float, cutoff: float, order: int) -
     return v, np.gradient(v, 1.0 / rate)
 
 
+def force_filter(terms: RigTerms, differentiator: str) -> tuple[float, int, bool]:
+    """(cutoff, order, whether to filter) of the forces and pressures under a differentiator's conditioning: the
+    least-squares Butterworth always for "central", the conditioning's own (if it filters forces) for "td"."""
+    c = terms.conditioning
+    if differentiator == "central":
+        return (terms.least_squares.cutoff or c.cutoff), terms.least_squares.order, True
+    return c.cutoff, c.order, c.filter_forces
+
+
 def condition(signals: Mapping[str, Series], terms: RigTerms, source: str = "", differentiator: str = "td",
               rate: float | None = None, filter_forces: bool | None = None) -> IdentificationData:
     """Resample, differentiate and low-pass the signals; force balance; matching points.
@@ -193,11 +202,10 @@ def condition(signals: Mapping[str, Series], terms: RigTerms, source: str = "", 
         return np.interp(t, tt, s.values[idx])
 
     x = resampled(terms.position_signal)
+    cutoff, order, filtered = force_filter(terms, differentiator)
+    filter_forces = filtered if filter_forces is None else filter_forces
     if differentiator == "central":
-        ls = terms.least_squares
-        cutoff, order = (ls.cutoff or c.cutoff), ls.order
         velocity, acceleration = central_derivatives(x, rate, cutoff, order)
-        filter_forces = True if filter_forces is None else filter_forces
     else:
         settings = DifferentiatorSettings(c.td_velocity_speed, c.td_acceleration_speed, c.td_filter_factor,
                                           c.cutoff, c.order, c.compensate_delay)
@@ -205,8 +213,6 @@ def condition(signals: Mapping[str, Series], terms: RigTerms, source: str = "", 
         velocity = near_rest_velocity(deriv.velocity, rate, c.dwell_cutoff, c.dwell_speed, c.order)
         velocity = np.where(np.abs(velocity) < c.velocity_deadband, 0.0, velocity)
         acceleration = deriv.acceleration
-        cutoff, order = c.cutoff, c.order
-        filter_forces = c.filter_forces if filter_forces is None else filter_forces
 
     def force_signal(name: str) -> np.ndarray:
         values = resampled(name)
@@ -279,16 +285,16 @@ def load_sessions(bags, terms: RigTerms, differentiator: str = "td") -> Identifi
     return read_sessions(bags, terms, differentiator)[0]
 
 
-def read_sessions(bags, terms: RigTerms, differentiator: str = "td"
+def read_sessions(bags, terms: RigTerms, differentiator: str = "td", rate: float | None = None
                   ) -> tuple[IdentificationData, list[dict[str, Series]], list[str]]:
     """(pooled conditioned data, each bag's raw signals, their session labels) of several bags conditioned on
-    one grid rate (the first session's)."""
+    one grid rate (`rate`, else the first session's)."""
     names = required_signals(terms)
     raw, conditioned, labels = [], [], []
     for bag in bags:
         signals = read_input_signals(bag, "rig", names)
-        rate = 1.0 / conditioned[0].dt if conditioned else None
-        conditioned.append(condition(signals, terms, str(bag), differentiator, rate))
+        grid = 1.0 / conditioned[0].dt if conditioned else rate
+        conditioned.append(condition(signals, terms, str(bag), differentiator, grid))
         raw.append(signals)
     pooled = pool(conditioned)
     return pooled, raw, pooled.sessions

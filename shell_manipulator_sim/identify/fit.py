@@ -220,7 +220,26 @@ def identify_data(data: IdentificationData, terms: RigTerms, params, model: str,
               "pressure_sum_Pa": float(np.mean((data.p_A + data.p_B)[data.match]))
               if terms.uses_rodless_pressure or terms.uses_rod_pressure else None},
         notes=list(data.notes) + list(problem.notes))
+    compare_fit(result, problem, data, terms, params)
     return result, problem
+
+
+def compare_fit(result: IdentificationResult, problem: FitProblem, data: IdentificationData, terms: RigTerms,
+                params) -> None:
+    """The fit's reported error on its compared points (identify/compared.py): result.rmse_N, and in
+    result.data the compared speed (min_speed, speed_reason), the points, the mean |error| there."""
+    from .compared import compared_mask, compared_speed, rms
+
+    identified = identified_params(params, result)
+    noise = data_velocity_noise(data, terms)
+    min_speed, why = compared_speed(identified, terms, [data], noise, model_range=True)
+    u = np.array(result.best_run.u)
+    r = problem.measured(u) - problem.model_force(u)
+    mask = compared_mask(data, min_speed)
+    result.rmse_N = rms(r[mask])
+    result.data.update(min_speed=min_speed, speed_reason=why, compared_points=int(np.count_nonzero(mask)),
+                       compared_mean_abs_error_N=float(np.mean(np.abs(r[mask]))) if mask.any() else float("nan"),
+                       velocity_noise=noise)
 
 
 def _linear_run(problem: FitProblem, data: IdentificationData, terms: RigTerms) -> RunResult:
@@ -283,14 +302,21 @@ def evaluate_on(bag: str | Path, terms: RigTerms, problem: FitProblem, result: I
 
     params = params if params is not None else load_params()
     differentiator = differentiator_for(result.method)
-    data, raw, labels = read_sessions([bag], terms, differentiator)
+    # on the fit's grid rate (refine conditions its held-out sessions alike)
+    data, raw, labels = read_sessions([bag], terms, differentiator, result.data["rate_hz"])
+    from .compared import compared_mask, rms
+
     vproblem, u = validation_problem(data, terms, params, result)
-    mae, rmse = vproblem.errors(u[None, :])
-    out = {"bag": str(bag), "mean_abs_error_N": float(mae), "rmse_N": float(rmse), "matching_points": data.n_match}
+    # on the compared points of the fit's speed window (refine compares its held-out sessions alike)
+    mask = compared_mask(data, result.data["min_speed"])
+    r = (vproblem.measured(u) - vproblem.model_force(u))[mask]
+    out = {"bag": str(bag), "mean_abs_error_N": float(np.mean(np.abs(r))) if r.size else float("nan"),
+           "rmse_N": rms(r), "matching_points": data.n_match, "compared_points": int(r.size),
+           "min_speed": result.data["min_speed"]}
     if with_noise:
         from .noise import identification_noise
 
-        out["noise"] = identification_noise(raw, labels, terms, vproblem, u, differentiator, 1.0 / data.dt)
+        out["noise"] = identification_noise(raw, labels, terms, vproblem, u, differentiator, 1.0 / data.dt, [mask])
     return out
 
 
@@ -314,8 +340,13 @@ def attach_noise(result: IdentificationResult, problem: FitProblem, raw: list, l
     """result.noise: the fit's noise floors (identify/noise.py)."""
     from .noise import identification_noise
 
+    from .compared import compared_mask
+
     u = np.array(result.best_run.u)
-    result.noise = identification_noise(raw, labels, terms, problem, u, data.differentiator, 1.0 / data.dt)
+    index = data.session_index()
+    mask = compared_mask(data, result.data["min_speed"])
+    masks = [mask[index == i] for i in range(len(labels))]
+    result.noise = identification_noise(raw, labels, terms, problem, u, data.differentiator, 1.0 / data.dt, masks)
 
 
 def single_session_balance(parameters: dict[str, float]) -> dict[str, float]:
@@ -347,7 +378,9 @@ def identified_params(params, result: IdentificationResult, rig_terms: str | Pat
     overrides["force_balance"] = {
         "rig_terms": rig_terms_label(rig_terms or DEFAULT_RIG_TERMS),
         "values": {k: float(values[k]) for k in BALANCE_TERMS if k in values},
-        "session_offsets": own, "sessions": list(result.data.get("sessions", []))}
+        "session_offsets": own, "sessions": list(result.data.get("sessions", [])),
+        "differentiator": str(result.data.get("differentiator", "")),
+        "min_speed": float(result.data.get("min_speed", 0.0))}
     return replace_params(params, overrides)
 
 

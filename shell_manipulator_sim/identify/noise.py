@@ -11,17 +11,16 @@ Two floors beside the fit's RMSE:
   balance), and its floor, the raw channels' noise. A raw-force RMSE far above the conditioned one but near its
   own floor says the difference is measurement noise above the conditioning's band, not a missing effect.
 
-    floors = identification_noise(signals_by_session, terms, problem, u, differentiator)
+    floors = identification_noise(signals_by_session, labels, terms, problem, u, differentiator, rate, masks)
     floors["conditioned"]["rms"], floors["raw"]["rmse"], floors["raw"]["floor"]
 """
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..compare.noise_floor import replay_floor, white_noise_std
+from ..compare.noise_floor import white_noise_std
 from ..io.bags import Series
 from .data import condition, pool, required_signals
 from .rig_terms import RigTerms
@@ -36,9 +35,10 @@ def channel_noise(signals: Mapping[str, Series], names: Sequence[str]) -> dict[s
     return out
 
 
-def _residual(sessions: list[Mapping[str, Series]], labels: list[str], terms: RigTerms, problem, u: np.ndarray,
-              differentiator: str, rate: float, filter_forces: bool | None = None) -> np.ndarray:
-    """Measured - model friction at the matching points, the sessions conditioned afresh."""
+def _residuals(sessions: list[Mapping[str, Series]], labels: list[str], terms: RigTerms, problem, u: np.ndarray,
+               differentiator: str, rate: float, filter_forces: bool | None = None) -> list[np.ndarray]:
+    """Measured - model friction over each session's grid, the sessions conditioned afresh and pooled (the
+    friction states restart at each session, so a session's residual does not depend on the others)."""
     from .batch import prepare_inputs, simulate_force
 
     data = pool([condition(s, terms, label, differentiator, rate, filter_forces=filter_forces)
@@ -46,37 +46,34 @@ def _residual(sessions: list[Mapping[str, Series]], labels: list[str], terms: Ri
     fps, coefs, _ = problem.vectors(np.atleast_2d(u))
     inputs = prepare_inputs(data, fps[0], problem.balance_names)
     r = inputs.measured(coefs[0]) - simulate_force(fps[0], inputs)
-    return r[data.match]
+    index = data.session_index()
+    return [r[index == i] for i in range(len(sessions))]
 
 
 def identification_noise(sessions: list[Mapping[str, Series]], labels: list[str], terms: RigTerms, problem,
-                         u: np.ndarray, differentiator: str, rate: float, seed: int = 0) -> dict:
-    """The fit's residual with its replay floor, and the raw-force residual with the raw channels' floor
-    (module text). Sessions as read from the bags (rig signal -> Series), in the order they were pooled."""
+                         u: np.ndarray, differentiator: str, rate: float, masks: Sequence[np.ndarray]) -> dict:
+    """The fit's residual with its replay floor on the compared points `masks` (one per session, over its grid:
+    identify/compared.py), and the raw-force residual with the raw channels' floor (module text). Sessions as
+    read from the bags (rig signal -> Series), in the order they were pooled."""
+    from .compared import channel_sources, floor_of, noise_samples, rms
+
     names = required_signals(terms)
-    stds = [channel_noise(s, names) for s in sessions]
-
-    def pipeline_of(raw: bool):
-        def pipeline(flat: dict[str, np.ndarray]) -> np.ndarray:
-            rebuilt = [{n: dataclasses.replace(s[n], values=flat[f"{i}:{n}"]) for n in names}
-                       for i, s in enumerate(sessions)]
-            return _residual(rebuilt, labels, terms, problem, u, differentiator, rate,
-                             filter_forces=False if raw else None)
-        return pipeline
-
-    flat = {f"{i}:{n}": s[n].values for i, s in enumerate(sessions) for n in names}
-    flat_std = {f"{i}:{n}": std[n] for i, std in enumerate(stds) for n in names}
-    out = {"channels": {n: float(np.sqrt(np.mean([std[n] ** 2 for std in stds]))) for n in names},
-           "method": "each channel's white noise (white_noise_std) replayed through conditioning and force balance"}
+    out = {"method": "each channel's white noise (white_noise_std) replayed through conditioning and force balance"}
     residuals = {}
     for key, raw in (("conditioned", False), ("raw", True)):
-        pipeline = pipeline_of(raw)
-        base = pipeline(flat)
-        residuals[key] = base
-        floor, _ = replay_floor(pipeline, flat, flat_std, seed=seed, baseline=base)
-        rmse = float(np.sqrt(np.mean(base ** 2))) if base.size else float("nan")
+        def pipeline(signals: list[dict], raw=raw) -> list[np.ndarray]:
+            return _residuals(signals, labels, terms, problem, u, differentiator, rate,
+                              filter_forces=False if raw else None)
+
+        base, samples, stds = noise_samples(list(zip(labels, sessions)), names, pipeline)
+        if key == "conditioned":
+            out["channels"] = {n: float(np.sqrt(np.mean([std[n] ** 2 for std in stds]))) for n in names}
+        floor = floor_of(samples, masks, channel_sources(stds))
+        residual = np.concatenate([b[m] for b, m in zip(base, masks)])
+        residuals[key] = residual
+        rmse = rms(residual)
         out[key] = {"rmse": rmse, "floor": floor.rms, "ratio": floor.ratio(rmse),
-                    "effective_fraction": floor.effective_fraction}
+                    "effective_fraction": floor.effective_fraction, "points": int(residual.size)}
     # the part of the raw residual the conditioned comparison leaves out: the force channels above the band
     above = residuals["raw"] - residuals["conditioned"]
     out["raw"]["above_band"] = float(np.sqrt(np.mean(above ** 2))) if above.size else float("nan")

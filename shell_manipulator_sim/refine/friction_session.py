@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import DataError
 from ..identify.batch import PreparedInputs, prepare_inputs, simulate_force
+from ..identify.compared import MIN_COMPARED_SHARE, compared_speed, steep_speed  # noqa: F401 (refine's names)
 from ..identify.conditioning import lowpass
 from ..identify.data import IdentificationData, condition, required_signals
 from ..identify.problem import (AREA_ROD_ERROR, AREA_RODLESS_ERROR, BALANCE_TERMS, DEFAULT_BOUNDS, LINEAR_PARAMETERS,
@@ -81,74 +82,48 @@ def replace_params_model(params, model: str):
     return params if params.friction.model == model else replace_params(params, {"friction.model": model})
 
 
-def _conditioned_force(signal, t: np.ndarray, terms: RigTerms) -> np.ndarray:
+def _conditioned_force(signal, t: np.ndarray, terms: RigTerms, differentiator: str) -> np.ndarray:
     """A measured force on the uniform grid, filtered as identify/data.py's `condition` filters forces."""
+    from ..identify.data import force_filter
+
     tt, idx = np.unique(signal.t, return_index=True)
     values = np.interp(t, tt, signal.values[idx])
-    c = terms.conditioning
-    return lowpass(values, 1.0 / float(t[1] - t[0]), c.cutoff, c.order) if c.filter_forces else values
+    cutoff, order, filtered = force_filter(terms, differentiator)
+    return lowpass(values, 1.0 / float(t[1] - t[0]), cutoff, order) if filtered else values
 
 
-def load_record(bag, terms: RigTerms, rate: float | None = None) -> tuple[IdentificationData, dict, float, dict]:
+def load_record(bag, terms: RigTerms, rate: float | None = None, differentiator: str = "td"
+                ) -> tuple[IdentificationData, dict, float, dict]:
     """(conditioned data, conditioned measured forces, first stamp, recorded signals) of a session; `rate`: the
     grid rate (several sessions share the first one's)."""
     signals = read_source(bag, required_signals(terms), required=True)
-    data, forces = conditioned(signals, terms, source_name(bag), rate)
+    data, forces = conditioned(signals, terms, source_name(bag), rate, differentiator)
     start = min(float(s.t[0]) for s in signals.values())
     return data, forces, start, signals
 
 
-def conditioned(signals: Mapping, terms: RigTerms, name: str, rate: float | None = None
-                ) -> tuple[IdentificationData, dict]:
+def conditioned(signals: Mapping, terms: RigTerms, name: str, rate: float | None = None,
+                differentiator: str = "td") -> tuple[IdentificationData, dict]:
     """The conditioned data and measured forces of recorded signals (identify/data.py's `condition`)."""
-    data = condition(signals, terms, name, rate=rate)
-    forces = {key: _conditioned_force(signals[key], data.t, terms)
+    data = condition(signals, terms, name, differentiator, rate=rate)
+    forces = {key: _conditioned_force(signals[key], data.t, terms, differentiator)
               for key, gain in terms.measured_forces.items() if gain != 0.0}
     return data, forces
 
 
-MIN_COMPARED_SHARE = 0.25     # the compared speed window keeps at least this share of the matching points
+def conditioning_for(params, terms: RigTerms, model: str, own: bool) -> tuple[str, str]:
+    """The differentiator of a friction refine and why: the identification's (the parameter file's
+    force_balance.differentiator, when its friction is for these rig terms), else the one identify-friction
+    would use for `model` (central differences for a model linear in its parameters, fitted by least squares)."""
+    from ..identify.compared import DIFFERENTIATOR_TEXT
+    from ..identify.fit import differentiator_for, resolve_method
 
-
-def steep_speed(params) -> float:
-    """Below this speed the friction model's force is a steep function of the velocity: the Stribeck term
-    above 2 % of its height (for coulomb_viscous the smooth sign below 98 %)."""
-    f = params.friction
-    if f.model == "coulomb_viscous":
-        return math.atanh(0.98) * f.dwell_velocity
-    shape = f.zeta if f.zeta_reading == "stribeck_exponent" else fr.FIXED_STRIBECK_EXPONENT
-    return f.v_str * math.log(50.0) ** (1.0 / shape)
-
-
-def compared_speed(params, terms: RigTerms, datasets=(), noise: float | None = None,
-                   model_range: bool = True) -> tuple[float, str]:
-    """Slowest compared speed and why. Above the conditioning's near-rest speed, above the steep part of the
-    friction model's velocity dependence (slower, the predicted force is a steep function of the velocity, so
-    the conditioned velocity's small errors dominate the residual whatever the effect; on the emulated bench
-    they alone would look like a 0.7 ms sensor delay), and above SIGN_NOISE_FACTOR deviations of the sessions'
-    own velocity noise (where the direction of motion is known) -- but never so high that fewer than
-    MIN_COMPARED_SHARE of the matching points remain (a model whose steep range covers the session's speeds).
-    `model_range` False: the parameter file's friction is another rig's, its Stribeck range says nothing here."""
-    from ..identify.least_squares import SIGN_NOISE_FACTOR
-
-    candidates = {"the conditioning's near-rest speed": terms.conditioning.dwell_speed}
-    if model_range:
-        candidates[f"the {params.friction.model} model's steep low-speed range"] = steep_speed(params)
-    if noise is not None:
-        candidates[f"{SIGN_NOISE_FACTOR:g} x the velocity noise {speed_text(noise, terms.motion)}"] = \
-            SIGN_NOISE_FACTOR * noise
-    why, speed = max(candidates.items(), key=lambda kv: kv[1])
-    speeds = np.concatenate([np.abs(d.v[d.match]) for d in datasets]) if datasets else np.zeros(0)
-    if speeds.size:
-        share = float(np.mean(speeds >= speed))
-        if share < MIN_COMPARED_SHARE:
-            capped = float(np.quantile(speeds, 1.0 - MIN_COMPARED_SHARE))
-            why = (f"{why} ({speed_text(speed, terms.motion)}) would leave {100 * share:.2g} % of the matching "
-                   f"points: lowered to their {100 * (1 - MIN_COMPARED_SHARE):g}th speed percentile")
-            speed = capped
-        else:
-            why = f"{why}; {100 * share:.3g} % of the matching points"
-    return float(speed), why
+    stated = params.force_balance.differentiator
+    if own and stated:
+        return stated, f"{DIFFERENTIATOR_TEXT[stated]}, as the identification (force_balance.differentiator)"
+    method = resolve_method("auto", model, terms)
+    chosen = differentiator_for(method)
+    return chosen, f"{DIFFERENTIATOR_TEXT[chosen]}, as identify-friction conditions {model} ({method})"
 
 
 def feasible_friction(values: Mapping[str, float], params) -> dict[str, float]:
@@ -183,9 +158,12 @@ class SessionSettings:
     reference_reason: str
     balance: dict[str, float]
     motion: str = "linear"
+    differentiator: str = "td"
+    conditioning_reason: str = ""
 
     def line(self) -> str:
         parts = [f"model {self.model} ({self.model_reason})", f"rig terms {self.rig_terms} ({self.rig_terms_reason})",
+                 f"conditioning: {self.conditioning_reason}",
                  f"{'calibrated to the fit sessions' if self.calibrate else 'not calibrated'} ({self.calibrate_reason})",
                  f"compared speeds >= {speed_text(self.min_speed, self.motion)} ({self.speed_reason})"]
         if self.offsets == "per_session":
@@ -249,18 +227,25 @@ class FrictionSessionModel(SessionModel):
         self.balance = {name: float(terms.balance_term(name).value) for name in BALANCE_TERMS}
         if own:
             self.balance.update({k: float(v) for k, v in params.force_balance.values.items()})
+        # one conditioning and one speed window with identify-friction and compare (identify/compared.py)
+        self.differentiator, conditioning_reason = conditioning_for(params, terms, model, own)
         loaded = []
         for bag in [*fit_bags, *holdout_bags]:      # one grid rate for all (the first session's)
-            loaded.append((bag, *load_record(bag, terms, 1.0 / loaded[0][1].dt if loaded else None)))
+            rate = 1.0 / loaded[0][1].dt if loaded else None
+            loaded.append((bag, *load_record(bag, terms, rate, self.differentiator)))
             if progress:
                 progress()
         fit_data = [d for _, d, *_ in loaded[:len(fit_bags)]]
-        noise = float(np.median([data_velocity_noise(d, terms) for d in fit_data]))
-        if min_speed is None:
-            self.min_speed, speed_reason = compared_speed(params, terms, fit_data, noise, model_range=own)
-        else:
-            self.min_speed, speed_reason = float(min_speed), "--min-speed"
         pooled = pool(fit_data)
+        noise = data_velocity_noise(pooled, terms)
+        stated_speed = params.force_balance.min_speed if own and model == params.friction.model else 0.0
+        if min_speed is not None:
+            self.min_speed, speed_reason = float(min_speed), "--min-speed"
+        elif stated_speed > 0.0:
+            self.min_speed = float(stated_speed)
+            speed_reason = "the identification's compared speed (force_balance.min_speed)"
+        else:
+            self.min_speed, speed_reason = compared_speed(params, terms, fit_data, noise, model_range=own)
         self.offsets, offsets_reason = resolve_offsets(pooled, terms, params, offsets)
         offsets_reason = offsets_reason.removeprefix(f"offsets: {self.offsets} (").removesuffix(")")
         self.records: list[FrictionRecord] = []
@@ -291,7 +276,7 @@ class FrictionSessionModel(SessionModel):
         self.settings = SessionSettings(model, model_reason, label, rig_terms_reason or "given", bool(calibrate),
                                         calibrate_reason, self.min_speed, speed_reason, self.offsets, offsets_reason,
                                         self.reference_pressure, reference_reason, dict(self.balance),
-                                        terms.motion)
+                                        terms.motion, self.differentiator, conditioning_reason)
         if calibrate:
             self._calibration(terms, model, pooled, noise, own)
         self.notes.append(f"compared: matching points with |v| >= {self.min_speed:g} {terms.units['speed']} "
@@ -854,49 +839,39 @@ class FrictionSessionModel(SessionModel):
 
     def noise_floors(self) -> dict:
         """{part: {signal: NoiseFloor}}: a replay of the conditioning, the force balance and the friction model
-        with white noise of each recorded channel's own noise level (compare/noise_floor.py) added."""
+        with white noise of each recorded channel's own noise level added (identify/compared.py, the floor
+        identify-friction reports)."""
         cached = self.__dict__.get("_floors")
         if cached is not None:
             return cached
-        from ..compare.noise_floor import NoiseFloor, effective_fraction, replay_floor, white_noise_std
-        from ..io.bags import Series
+        from ..compare.noise_floor import NoiseFloor
+        from ..identify.compared import channel_sources, floor_of, noise_samples
 
+        names = required_signals(self.terms)
         samples: dict[str, list[np.ndarray]] = {}
-        sources: dict[str, float] = {}
+        masks: dict[str, list[np.ndarray]] = {}
+        stds = []
         for index, rec in enumerate(self.records):
             if not rec.raw:
                 continue
-            raw = rec.raw
-            stds = {k: white_noise_std(s.values) for k, s in raw.items()}
-            for k, v in stds.items():
-                sources[k] = max(sources.get(k, 0.0), float(v)) if math.isfinite(v) else sources.get(k, 0.0)
-            union = np.zeros(rec.data.t.size, dtype=bool)
-            for mask in rec.masks.values():
-                union |= mask
 
-            def pipeline(values, rec=rec, index=index):
-                signals = {k: Series(raw[k].t, values[k], raw[k].unit, raw[k].topic) for k in raw}
-                data, forces = conditioned(signals, self.terms, rec.name, 1.0 / rec.data.dt)
-                return self._base_residual(index, data, forces)[union]
+            def pipeline(sessions, rec=rec, index=index):
+                data, forces = conditioned(sessions[0], self.terms, rec.name, 1.0 / rec.data.dt,
+                                           self.differentiator)
+                return [self._base_residual(index, data, forces)]
 
-            base = self._base_residual(index, rec.data, rec.forces)[union]
-            _, sample = replay_floor(pipeline, {k: s.values for k, s in raw.items()}, stds, seed=7 + index,
-                                     baseline=base)
-            full = np.full(rec.data.t.size, np.nan)
-            full[union] = sample
+            _, (sample,), (std,) = noise_samples([(rec.name, rec.raw)], names, pipeline)
+            stds.append(std)
             for part, mask in rec.masks.items():
-                samples.setdefault(part, []).append(full[mask])
+                samples.setdefault(part, []).append(sample)
+                masks.setdefault(part, []).append(mask)
+        sources = channel_sources(stds)
         floors = {}
         for part in (FIT, HOLDOUT):
-            parts = [p[np.isfinite(p)] for p in samples.get(part, [])]
-            parts = [p for p in parts if p.size]
-            if not parts:
+            if not samples.get(part):
                 floors[part] = {self.signal: NoiseFloor(math.nan, "none")}
                 continue
-            x = np.concatenate(parts)
-            eff = float(np.average([effective_fraction(p) for p in parts], weights=[p.size for p in parts]))
-            floors[part] = {self.signal: NoiseFloor(float(np.sqrt(np.mean(x * x))), "replay", eff, dict(sources),
-                                               int(x.size))}
+            floors[part] = {self.signal: floor_of(samples[part], masks[part], sources)}
         self._floors = floors
         return floors
 
