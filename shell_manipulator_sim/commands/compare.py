@@ -48,6 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--csv", metavar="FILE", help="write sim, rig and error of every signal on one time base")
     parser.add_argument("--csv-rate", type=float, metavar="HZ", help="CSV time base rate (default: highest rig rate)")
     parser.add_argument("--plots", metavar="DIR", help="write figures (after the seed paper's Figs. 13-19) into DIR")
+    parser.add_argument("--rig-terms", metavar="NAME|FILE",
+                        help="friction sessions: the force-balance rig terms (default: the parameter file's "
+                             "force_balance.rig_terms, else shell_cylinder)")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object (last line)")
     add_quiet_option(parser)
 
@@ -144,6 +147,48 @@ def _simulate(args, rig: dict, params) -> tuple[dict, dict]:
     return sim, info
 
 
+def _friction_session(path) -> bool:
+    """A piston position (or shaft angle) with pressures or forces and no hub angle (refine's guess)."""
+    from ..errors import BagError
+    from ..refine.session import FRICTION, detect_kind
+
+    try:
+        return detect_kind(path) == FRICTION
+    except BagError:
+        return False
+
+
+def _compare_friction(args: argparse.Namespace, params, started: float) -> int:
+    """A friction session: the friction force of the force balance against the parameter file's friction
+    model over the measured motion (refine/friction_errors.py: refine's "before" and identify-friction's
+    numbers on the same points)."""
+    from ..errors import UserError
+    from ..refine.friction_errors import friction_comparison
+
+    unused = [flag for flag, used in (("--sim", args.sim), ("--csv", args.csv), ("--plots", args.plots),
+                                      ("--signals", args.signals), ("--offset", args.offset)) if used]
+    if unused:
+        raise UserError(f"{args.rig_bag} is a friction session: {', '.join(unused)} apply to luffing sessions")
+    result = friction_comparison(args.rig_bag, params, args.rig_terms)
+    result.update(rig_bag=str(args.rig_bag), sim_bag=None, simulate=True, wall_time_s=time.perf_counter() - started)
+    if args.json:
+        emit_json(result)
+        return 0
+    print(f"friction session: {result['plan']}")
+    rows = []
+    for key, s in result["signals"].items():
+        ratio = s["noise_ratio"]
+        rows.append((key, s["unit"], s["count"], s["rmse"], s["noise_floor"],
+                     f"{ratio:.3g}x" if math.isfinite(ratio) else "-", s["mae"], s["max_abs"], s["mean"], s["std"]))
+    print(format_table(("signal", "unit", "count", "rmse", "noise floor", "rmse/floor", "mae", "max_abs", "mean",
+                        "std"), rows))
+    print("error = model - measured friction force on the compared points; noise floor: each channel's white "
+          "noise replayed through conditioning and force balance (identify-friction's and refine's floor)")
+    for note in result["notes"]:
+        print(f"note: {note}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from ..compare import compare_sessions
     from ..errors import UserError
@@ -177,6 +222,8 @@ def run(args: argparse.Namespace) -> int:
 
         params = load_params_from_args(args)
 
+    if args.simulate and _friction_session(args.rig_bag):
+        return _compare_friction(args, params, started)
     total = sum(c for _, c in bag_contents(args.rig_bag).topics.values())
     offset_note = ""
     if args.sim:

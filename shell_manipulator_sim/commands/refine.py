@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ._common import DeprecatedAlias, StagedOutputs, check_output, emit_json, format_table
@@ -95,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update(1)
 
         def announce(line: str) -> None:
-            bar.write(f"refine: {line}")
+            bar.write(f"refine: {line}", file=sys.stderr if args.json else sys.stdout)
 
         run_ = refine_sessions(args.bags, args.holdout, params, rig_path=args.params, rig_terms=args.rig_terms,
                                max_effects=args.max_effects, split=args.split, calibrate=args.calibrate,

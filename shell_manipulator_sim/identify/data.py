@@ -159,6 +159,14 @@ def central_derivatives(x: np.ndarray, rate: float, cutoff: float, order: int) -
     return v, np.gradient(v, 1.0 / rate)
 
 
+def recorded_rate(t: np.ndarray) -> float:
+    """The grid rate of a record without a resample rate: its median sample rate to 4 significant digits (the
+    stamps' jitter apart, so sessions of one logger share a grid and a session's numbers do not depend on
+    which other session set the rate)."""
+    rate = 1.0 / float(np.median(np.diff(t)))
+    return float(f"{rate:.4g}")
+
+
 def force_filter(terms: RigTerms, differentiator: str) -> tuple[float, int, bool]:
     """(cutoff, order, whether to filter) of the forces and pressures under a differentiator's conditioning: the
     least-squares Butterworth always for "central", the conditioning's own (if it filters forces) for "td"."""
@@ -189,7 +197,7 @@ def condition(signals: Mapping[str, Series], terms: RigTerms, source: str = "", 
     position = signals[terms.position_signal]
     t0 = max(float(signals[n].t[0]) for n in names)
     t1 = min(float(signals[n].t[-1]) for n in names)
-    rate = rate or c.resample_rate or 1.0 / float(np.median(np.diff(position.t)))
+    rate = rate or c.resample_rate or recorded_rate(position.t)
     n = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
     if n < 16:
         raise DataError(f"{source}: the signals overlap for only {t1 - t0:.3f} s")

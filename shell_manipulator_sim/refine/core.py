@@ -139,7 +139,7 @@ def build_session_model(bags: Sequence[str | Path], holdout: Sequence[str | Path
     overlap = {key(b) for b in bags} & {key(b) for b in holdout}
     if overlap:
         raise UserError(f"--holdout {sorted(overlap)[0]}: also a fit bag (held-out data must be other data)")
-    split = check_split(split)
+    split = check_split(split) if split is not None else None    # None: every session whole (compare)
     if kind is None:
         kind, kind_reason = _kind_of([*bags, *holdout])
     elif kind in (FRICTION, LUFFING):

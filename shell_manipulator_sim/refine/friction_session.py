@@ -189,7 +189,7 @@ class FrictionSessionModel(SessionModel):
 
         names_fit = [source_name(b) for b in fit_bags]
         names_hold = [source_name(b) for b in holdout_bags]
-        source = "sessions" if holdout_bags else f"time split at {split:g}"
+        source = "sessions" if holdout_bags else "whole sessions" if split is None else f"time split at {split:g}"
         # the compared signal: the friction force (torque, on a rotary bench) of the force balance
         self.signal = terms.units["friction_signal"]
         super().__init__(FRICTION, (self.signal,), {self.signal: terms.units["force"]}, names_fit,
