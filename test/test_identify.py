@@ -526,7 +526,8 @@ def test_emps_least_squares_within_two_percent_of_published(shared_data, tmp_pat
 
 def test_noise_floor_of_an_identification(tmp_path, params):
     # an exact model with white pressure noise of 20 kPa: each channel's noise is read back from the record, and
-    # the fit's RMSE sits at the replayed floor (within the slow points' share, where the sign of v is unsure)
+    # the fit's RMSE on its compared points (the slow ones, where the sign of v is unsure, left out) sits at the
+    # replayed floor (one noise draw: a few per cent either way)
     from shell_manipulator_sim.identify.fit import identify_friction
 
     p = replace_params(params, {"friction.model": "coulomb_viscous"})
@@ -538,7 +539,7 @@ def test_noise_floor_of_an_identification(tmp_path, params):
     assert noise["channels"]["piston_position"] == pytest.approx(1e-6, rel=0.1)
     c, raw = noise["conditioned"], noise["raw"]
     assert c["rmse"] == pytest.approx(result.rmse_N, rel=1e-6)
-    assert 1.0 <= c["ratio"] < 1.5 and 1.0 <= raw["ratio"] < 1.5
+    assert 0.85 <= c["ratio"] < 1.2 and 0.85 <= raw["ratio"] < 1.2
     # the unfiltered balance: the pressure noise in full, A_A and A_B x 20 kPa at least
     assert raw["floor"] > 2e4 * math.hypot(1.963e-3, 1.348e-3)
     assert raw["floor"] > c["floor"] and raw["above_band"] > 0

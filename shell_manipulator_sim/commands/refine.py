@@ -127,6 +127,31 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+CALIBRATION_NOTE = 0.01      # a calibrated value more than this (relative) from the parameter file's is named
+
+
+def calibration_lines(result) -> list[str]:
+    """How far calibration moved each base parameter from the parameter file, and why (friction sessions)."""
+    start, base, final = result.calibration_start, result.calibration_before, result.calibration_after
+    if not final:
+        return []
+    why = result.settings.get("calibrate_reason", "")
+    moved = []
+    for key, value in final.items():
+        ref = start.get(key, base.get(key, value))
+        change = (value - ref) / abs(ref) if ref else (0.0 if value == ref else float("inf"))
+        if abs(change) > CALIBRATION_NOTE:
+            alone = base.get(key, value)
+            moved.append(f"{key} {ref:.5g} -> {alone:.5g} (the base alone) -> {value:.5g} (with the selected "
+                         f"effects), {100 * change:+.1f} %")
+    if not moved:
+        return [f"calibration ({why}): every base parameter within {100 * CALIBRATION_NOTE:g} % of the parameter "
+                f"file's value"]
+    return [f"calibration ({why}) moved from the parameter file: " + "; ".join(moved)
+            + " (refitted on the fit sessions together with each candidate: a selected effect takes over part "
+              "of what the file's values stood for)"]
+
+
 def _params(p: dict, units: dict | None = None) -> str:
     units = units or {}
     return ", ".join(f"{k}={v:.4g}" + (f" {units[k]}" if units.get(k) and units[k] != "1" else "") for k, v in p.items())
@@ -228,6 +253,7 @@ def report_text(result, top: int = 12, verbose: bool = False) -> str:
                                            (f", {e['title']}" if e.get("title") and e["title"] != e["label"] else "")
                                            for e in result.selected_effects) or "nothing"))
     lines.append(f"after: {result.verdict_after.get('text', '')}")
+    lines.extend(calibration_lines(result))
     lines.append(before_after_table(result))
     if result.holdout_sessions:
         lines.append(session_table(result))

@@ -54,6 +54,7 @@ class RefineResult:
     selection_notes: list[str] = field(default_factory=list)
     calibration_before: dict[str, float] = field(default_factory=dict)
     calibration_after: dict[str, float] = field(default_factory=dict)
+    calibration_start: dict[str, float] = field(default_factory=dict)     # the parameter file's values
     settings: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     evaluations: int = 0
@@ -257,7 +258,8 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
                   "select_if": f"delta_bic <= -{BIC_MARGIN:g} and relative_holdout <= {1 - HOLDOUT_MARGIN:g}, "
                                f"a model change (not the residual model), not winning only on the fit sessions' "
                                f"excitation; the best plausible one if it has 90 % of the winner's held-out gain"},
-        calibration_before=dict(base.calibration), calibration_after=dict(final.calibration), settings=settings,
+        calibration_before=dict(base.calibration), calibration_after=dict(final.calibration),
+        calibration_start=dict(getattr(sm, "calibration_file_values", {})), settings=settings,
         notes=notes, evaluations=sm.evaluations, wall_time_s=time.perf_counter() - started,
         noise_floor={p: {s: f.to_json() for s, f in v.items()} for p, v in floors.items()},
         noise_floor_after={p: {s: f.to_json() for s, f in v.items()} for p, v in floors_after.items()},

@@ -223,6 +223,9 @@ class FrictionSessionModel(FrictionSources, SessionModel):
             start[name] = dims[-1].neutral
         self.calibration_dimensions = dims
         self.calibration_start = start
+        # what the parameter file says (before any data-driven start): the report says how far calibration moves
+        self.calibration_file_values = {d.key: float(getattr(self.params.friction, d.key)) if d.key in current
+                                        else float(self.balance[d.key]) for d in dims}
 
     def _linear_start(self, pooled, noise: float) -> dict[str, float]:
         """F_c, k2 (and F_s = 1.3 F_c) of a least-squares Coulomb + viscous fit of the pooled fit sessions."""

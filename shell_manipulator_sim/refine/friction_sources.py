@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ..identify.data import IdentificationData, required_signals
-from ..identify.problem import DEFAULT_BOUNDS, LINEAR_PARAMETERS, MASS, MODEL_PARAMETERS, OFFSET, STIFFNESS
+from ..identify.problem import DEFAULT_BOUNDS, LINEAR_PARAMETERS, MASS, MODEL_PARAMETERS, STIFFNESS
 from ..identify.batch import prepare_inputs, simulate_force
 from ..model import friction as fr
 from .effects import RIG_TERMS, Dimension
@@ -210,8 +210,9 @@ class FrictionSources:
                                  np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(data.p_A),
                                  np.ascontiguousarray(data.p_B), fp_full)
         b = {k: float(self.calibration_start.get(k, v)) for k, v in self.balance.items()}
-        # (the known force of `condition` already holds the measured forces with their gains)
-        measured = data.known_force - b[MASS] * (data.a + data.gravity_factor) - b[OFFSET] - b[STIFFNESS] * data.x
+        # (the known force of `condition` already holds the measured forces with their gains); every linear
+        # force-balance term of the prediction, the area errors too (identify/data.py balance_column)
+        measured = data.known_force - sum(b[n] * data.balance_column(n) for n in self.balance_names() if b[n] != 0.0)
         return measured - (mult * raw - force_offset)
 
     def noise_floors(self) -> dict:
