@@ -135,7 +135,7 @@ def calibration_lines(result) -> list[str]:
     start, base, final = result.calibration_start, result.calibration_before, result.calibration_after
     if not final:
         return []
-    why = result.settings.get("calibrate_reason", "")
+    why = (result.settings.get("session") or {}).get("calibrate_reason", "")
     moved = []
     for key, value in final.items():
         ref = start.get(key, base.get(key, value))

@@ -76,6 +76,38 @@ class RefineRun:
     rounds: list[Round]
 
 
+HELD_OUT_ONLY_GAIN = 0.1      # a candidate cutting the held-out RMSE this much more than the selection is named
+
+
+def unsupported_on_fit(rounds: list[Round], final: State) -> list[str]:
+    """Structure the held-out sessions show and the fit sessions do not support: a candidate not selected whose
+    held-out error is HELD_OUT_ONLY_GAIN below the selected model's while its BIC on the fit sessions misses the
+    margin (the held-out data excite it, the fit data hardly: selecting on the held-out data would be fitting
+    them). Named with its held-out gain and its fit support, and what would tell."""
+    import math
+
+    selected = {e.label for e in final.effects}
+    before, after = rounds[0].state.evaluation.errors(HOLDOUT), final.evaluation.errors(HOLDOUT)
+    ratios = [after[s]["rmse"] / before[s]["rmse"] for s in before if before[s]["rmse"] > 0 and s in after]
+    best = math.exp(sum(math.log(r) for r in ratios) / len(ratios)) if ratios else 1.0
+    out = []
+    for f in rounds[0].fits:
+        if f.label in selected or f.relative_holdout is None or f.evaluation is None:
+            continue
+        if f.relative_holdout <= best - HELD_OUT_ONLY_GAIN and f.delta_bic > -BIC_MARGIN:
+            out.append(f"structure the fit sessions do not show: {f.label} ({_params_text(f.effect.params)}) cuts "
+                       f"the held-out RMSE by {100 * (1 - f.relative_holdout):.0f} % (the selection: "
+                       f"{100 * (1 - best):.0f} %), but improves the fit sessions by "
+                       f"{100 * (1 - f.relative_fit):.1f} % only (delta BIC {f.delta_bic:+.1f}, margin "
+                       f"-{BIC_MARGIN:g}): the held-out sessions excite it, the fit sessions hardly; not selected "
+                       f"on held-out data -- fit on a session that excites it")
+    return out
+
+
+def _params_text(params: dict) -> str:
+    return ", ".join(f"{k}={v:.4g}" for k, v in params.items())
+
+
 def candidate_entry(fit: CandidateFit, base_fit: dict, base_holdout: dict) -> dict:
     ev = fit.evaluation
     cand = fit.candidate
@@ -220,6 +252,7 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
                               "selection_notes": list(r.choice),
                               "sources": [{"source": p.source, "candidates": [c.label for c in p.candidates],
                                            "notes": list(p.notes)} for p in r.proposals]})
+    notes += unsupported_on_fit(rounds, final)
     floors = rounds[0].floors
     # the floor of a replay depends on the model replayed (its damping of the noise): the refined model's own
     floors_after = floors

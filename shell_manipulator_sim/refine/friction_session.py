@@ -518,7 +518,9 @@ class FrictionSessionModel(FrictionSources, SessionModel):
                 "rig_terms": self.settings.rig_terms,
                 "values": {k: v for k, v in self.balance_values(calibration).items() if k in self.balance_names()},
                 "session_offsets": {session_label(k): v for k, v in own.items()},
-                "sessions": [session_label(n) for n in self.fit_names]}
+                "sessions": [session_label(n) for n in self.fit_names],
+                # how refine conditioned and compared: compare --params and a later refine do the same
+                "differentiator": self.differentiator, "min_speed": float(self.min_speed)}
         return extended_params(self.params, effects, overrides)
 
     def balance_values(self, calibration: Mapping[str, float]) -> dict[str, float]:
