@@ -230,7 +230,14 @@ def compare_fit(result: IdentificationResult, problem: FitProblem, data: Identif
     result.data the compared speed (min_speed, speed_reason), the points, the mean |error| there."""
     from .compared import compared_mask, compared_speed, rms
 
-    identified = identified_params(params, result)
+    from types import SimpleNamespace
+
+    # the identified law's low-speed shape (steep_speed reads only these; no parameter-file check needed)
+    f = params.friction
+    identified = SimpleNamespace(friction=SimpleNamespace(
+        model=result.model, zeta_reading=result.zeta_reading,
+        dwell_velocity=result.parameters.get("dwell_velocity", f.dwell_velocity),
+        v_str=result.parameters.get("v_str", f.v_str), zeta=result.parameters.get("zeta", f.zeta)))
     noise = data_velocity_noise(data, terms)
     min_speed, why = compared_speed(identified, terms, [data], noise, model_range=True)
     u = np.array(result.best_run.u)
