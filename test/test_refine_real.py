@@ -124,16 +124,17 @@ def test_seal_workflow_with_defaults_hands_identification_to_refine(shared_data,
     import contextlib
     import io
 
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         assert cli.main(["refine", bags[1], bags[5], "--holdout", bags[3], bags[7], "--params", str(identified),
                          "--out", str(refined), "--json", "--quiet"]) == 0
-    lines = out.getvalue().strip().splitlines()
-    # the first line says what the run uses and why
-    assert lines[0].startswith("refine: friction session(s) (guessed") and "model coulomb_viscous" in lines[0]
-    assert "rig terms cylinder_seal (the parameter file's force_balance.rig_terms)" in lines[0]
-    assert "compared speeds >=" in lines[0] and "velocity noise" in lines[0]
-    r = json.loads(lines[-1])
+    # the first line says what the run uses and why (with --json on stderr: stdout is the document alone)
+    plan = err.getvalue().strip().splitlines()[0]
+    assert plan.startswith("refine: friction session(s) (guessed") and "model coulomb_viscous" in plan
+    assert "rig terms cylinder_seal (the parameter file's force_balance.rig_terms)" in plan
+    assert "conditioning: the least-squares Butterworth and central differences, as the identification" in plan
+    assert "compared speeds >=" in plan and "the identification's compared speed" in plan
+    r = json.loads(out.getvalue())
     assert "pressure_dependent_friction" in r["selected"], r["selected"]
     before, after = r["holdout_error_before"][SIGNAL]["rmse"], r["holdout_error_after"][SIGNAL]["rmse"]
     assert after <= 0.5 * before, (before, after)
