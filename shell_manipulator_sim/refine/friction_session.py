@@ -14,6 +14,10 @@ true(t) = (measured(t + delay) - offset) / scale, for positions (then v, a alike
 
 The friction states do not depend on M (it scales the output only), so F_raw is computed once per motion
 and friction parameter set and cached; fitting a friction extension costs a multiplication per sample.
+
+This module holds the model (construction, candidates, prediction); the session's data (records, the
+conditioning of identify/compared.py, the settings line) are in friction_data.py, what the open world's sources
+ask of a session (parameter space, law ladder, residual model, noise floor) in friction_sources.py.
 """
 from __future__ import annotations
 
