@@ -7,6 +7,8 @@ from scipy.linalg import eigh
 from scipy.optimize import brentq
 
 from shell_manipulator_sim.model import beam as bm
+from shell_manipulator_sim.model import beam_analytic as bma
+from shell_manipulator_sim.model import beam_floating as bmf
 from shell_manipulator_sim.model.rotating_beam import hong_cai_beam
 from shell_manipulator_sim.params import load_params, replace_params
 
@@ -66,15 +68,15 @@ def test_rod_element_gives_the_fixed_free_rod_frequencies():
 
 def test_analytic_roots_are_the_published_beta_l_values():
     # reference §3.2 (standard tables, e.g. Blevins)
-    assert np.allclose(bm.euler_bernoulli_roots("clamped_free", 4), [1.87510, 4.69409, 7.85476, 10.99554], atol=2e-5)
-    assert np.allclose(bm.euler_bernoulli_roots("clamped_clamped", 3), [4.73004, 7.85320, 10.99561], atol=2e-5)
+    assert np.allclose(bma.euler_bernoulli_roots("clamped_free", 4), [1.87510, 4.69409, 7.85476, 10.99554], atol=2e-5)
+    assert np.allclose(bma.euler_bernoulli_roots("clamped_clamped", 3), [4.73004, 7.85320, 10.99561], atol=2e-5)
 
 
 @pytest.mark.parametrize("boundary", ["clamped_free", "clamped_clamped"])
 def test_slender_timoshenko_fe_matches_euler_bernoulli_within_half_percent(boundary):
     beam = hong_cai_beam()                                           # L/r ≈ 750
     fe = bm.beam_modes(beam, boundary, 4, "timoshenko", n_elements=20).frequencies
-    analytic = bm.euler_bernoulli_frequencies(beam, boundary, 4)
+    analytic = bma.euler_bernoulli_frequencies(beam, boundary, 4)
     assert np.all(np.abs(fe / analytic - 1.0) < 0.005)
     eb_fe = bm.beam_modes(beam, boundary, 4, "euler_bernoulli", n_elements=20).frequencies
     assert np.all(np.abs(eb_fe / analytic - 1.0) < 2e-4)            # EB element: converged to 0.02 %
@@ -85,11 +87,11 @@ def test_tip_mass_and_inertia_frequencies_match_the_frequency_equation():
     m_t, j_t = 0.8 * beam.mass_per_length, 0.05 * beam.mass_per_length
     fe = bm.beam_modes(beam, "clamped_free", 3, "euler_bernoulli", 30,
                        bodies=[bm.AttachedBody(1.0, m_t, j_t)]).frequencies
-    analytic = bm.euler_bernoulli_frequencies(beam, "clamped_free", 3, tip_mass=m_t, tip_inertia=j_t)
+    analytic = bma.euler_bernoulli_frequencies(beam, "clamped_free", 3, tip_mass=m_t, tip_inertia=j_t)
     assert np.allclose(fe, analytic, rtol=5e-4)
     # without tip inertia the determinant solves the closed-form equation of reference §3.2
     mu = 0.8
-    roots = bm.euler_bernoulli_roots("clamped_free", 3, mass_ratio=mu)
+    roots = bma.euler_bernoulli_roots("clamped_free", 3, mass_ratio=mu)
     closed = 1 + np.cos(roots) * np.cosh(roots) + mu * roots * (np.cos(roots) * np.sinh(roots)
                                                                 - np.sin(roots) * np.cosh(roots))
     assert np.all(np.abs(closed) < 1e-8 * np.cosh(roots))
@@ -102,31 +104,31 @@ def test_sideways_offset_of_a_tip_body_acts_as_parallel_axis_inertia():
     m, j, ey = 2.0, 0.001, 0.05
     offset = bm.beam_modes(beam, "clamped_free", 3, "euler_bernoulli", 20,
                            bodies=[bm.AttachedBody(0.5, m, j, (0.0, ey))]).frequencies
-    analytic = bm.euler_bernoulli_frequencies(beam, "clamped_free", 3, tip_mass=m, tip_inertia=j + m * ey ** 2)
+    analytic = bma.euler_bernoulli_frequencies(beam, "clamped_free", 3, tip_mass=m, tip_inertia=j + m * ey ** 2)
     assert np.allclose(offset, analytic, rtol=5e-4)
 
 
 @pytest.mark.parametrize("boundary", ["clamped_free", "clamped_clamped"])
 def test_stubby_timoshenko_beam_is_lower_than_euler_bernoulli_by_the_frequency_equation(boundary):
     beam = solid_rectangle(1.0, 0.2, 0.1)                             # L/h = 5
-    exact = bm.timoshenko_frequencies(beam, boundary, 3)
+    exact = bma.timoshenko_frequencies(beam, boundary, 3)
     fe = bm.beam_modes(beam, boundary, 3, "timoshenko", 40).frequencies
-    eb = bm.euler_bernoulli_frequencies(beam, boundary, 3)
+    eb = bma.euler_bernoulli_frequencies(beam, boundary, 3)
     assert np.allclose(fe, exact, rtol=2e-3)                         # FE converges to the exact Timoshenko
     ratio = exact / eb
     assert np.all(ratio < 1.0) and np.all(np.diff(ratio) < 0.0)     # shear matters more for higher modes
     # the same frequency equation gives Euler–Bernoulli in the slender limit
     slender = hong_cai_beam()
-    assert np.allclose(bm.timoshenko_frequencies(slender, boundary, 3),
-                       bm.euler_bernoulli_frequencies(slender, boundary, 3), rtol=1e-3)
+    assert np.allclose(bma.timoshenko_frequencies(slender, boundary, 3),
+                       bma.euler_bernoulli_frequencies(slender, boundary, 3), rtol=1e-3)
 
 
 def test_rig_tube_timoshenko_correction_is_about_two_percent():
     params = load_params()
     arm = bm.BeamSectionProperties.from_structure(params.structure, params.structure.arm_length)
     assert arm.shear_flexibility == pytest.approx(0.0079, rel=0.02)   # reference §3.2: s² ≈ 0.0075
-    exact = bm.timoshenko_frequencies(arm, "clamped_free", 1)[0]
-    eb = bm.euler_bernoulli_frequencies(arm, "clamped_free", 1)[0]
+    exact = bma.timoshenko_frequencies(arm, "clamped_free", 1)[0]
+    eb = bma.euler_bernoulli_frequencies(arm, "clamped_free", 1)[0]
     assert 0.01 < 1.0 - exact / eb < 0.03                            # reference: "about 1–2 %"
 
 
@@ -136,11 +138,11 @@ def test_mode_fields_match_analytic_euler_bernoulli_shapes():
     beam = hong_cai_beam()
     modes = bm.beam_modes(beam, "clamped_free", 3, "euler_bernoulli", 24, normalization="tip")
     x = np.linspace(0.0, beam.length, 41)
-    roots = bm.euler_bernoulli_roots("clamped_free", 3)
+    roots = bma.euler_bernoulli_roots("clamped_free", 3)
     for k, bl in enumerate(roots):
-        tip = bm.euler_bernoulli_mode("clamped_free", bl, beam.length, beam.length)
+        tip = bma.euler_bernoulli_mode("clamped_free", bl, beam.length, beam.length)
         for field, der, tol in (("v", 0, 1e-4), ("dv", 1, 1e-3), ("d2v", 2, 3e-2)):
-            analytic = bm.euler_bernoulli_mode("clamped_free", bl, x, beam.length, der) / tip
+            analytic = bma.euler_bernoulli_mode("clamped_free", bl, x, beam.length, der) / tip
             scale = np.abs(analytic).max()
             assert np.abs(modes.field(x, field)[:, k] - analytic).max() < tol * scale, (k, field)
 
@@ -213,20 +215,20 @@ def test_strain_is_gauge_distance_times_curvature_under_a_tip_load(theory):
 
 def test_arc_length_matrices_give_the_southwell_ratios_of_reference_3_6():
     modes = bm.beam_modes(hong_cai_beam(), "clamped_free", 3, "euler_bernoulli", 20)
-    f = bm.floating_frame_matrices(modes)
+    f = bmf.floating_frame_matrices(modes)
     assert np.allclose(np.diag(f.stiffening_centrifugal) / np.diag(f.modal_mass), [1.19, 6.48, 17.9], rtol=3e-3)
     assert f.frequencies[0] == pytest.approx(2.911, abs=1e-3)       # reference §3.6
     # the mass-weighted arc length equals ∫N_c Φ'ᵀΦ' dx (two independent routes, with hub radius and tip mass)
     tip = bm.AttachedBody(8.0, 0.3)
     modes = bm.beam_modes(hong_cai_beam(), "clamped_free", 3, "euler_bernoulli", 20, bodies=[tip])
-    f = bm.floating_frame_matrices(modes, root_radius=0.7)
+    f = bmf.floating_frame_matrices(modes, root_radius=0.7)
     fe = modes.fe
     for load, matrix in (("centrifugal", f.stiffening_centrifugal), ("axial", f.stiffening_axial)):
         k_geo = modes.shapes.T @ fe.geometric_stiffness(fe.axial_force_per_unit_load(0.7, load)) @ modes.shapes
         assert np.allclose(matrix, k_geo, rtol=1e-10, atol=1e-12 * np.abs(k_geo).max())
     # a plain beam: no sideways offsets, so no gyroscopic matrix or constant centrifugal load
     assert np.allclose(f.gyroscopic, 0.0) and np.allclose(f.centrifugal_load, 0.0)
-    zero = bm.floating_frame_matrices(modes, root_radius=0.7, stiffening=False)
+    zero = bmf.floating_frame_matrices(modes, root_radius=0.7, stiffening=False)
     assert np.allclose(zero.stiffening_centrifugal, 0.0) and np.allclose(zero.stiffening_axial, 0.0)
     assert np.allclose(zero.modal_mass, f.modal_mass) and np.allclose(zero.rotation_coupling, f.rotation_coupling)
 
@@ -235,7 +237,7 @@ def test_rigid_invariants_of_a_beam_with_a_tip_mass():
     beam = solid_rectangle(1.2, 0.05, 0.04)
     a, m_t = 0.3, 2.5
     modes = bm.beam_modes(beam, "clamped_free", 2, "timoshenko", 12, bodies=[bm.AttachedBody(1.2, m_t, 0.02)])
-    f = bm.floating_frame_matrices(modes, root_radius=a)
+    f = bmf.floating_frame_matrices(modes, root_radius=a)
     rho_a, length = beam.mass_per_length, beam.length
     assert f.mass == pytest.approx(rho_a * length + m_t, rel=1e-12)
     assert f.first_moment[0] == pytest.approx(rho_a * (a * length + length ** 2 / 2) + m_t * (a + length), rel=1e-12)
@@ -288,7 +290,7 @@ def test_kinetic_energy_quadratic_form_matches_exact_kinematics_to_third_order()
     body = bm.AttachedBody(1.0, 4.0, 0.03, (0.08, -0.12))
     modes = bm.beam_modes(beam, "clamped_free", 3, "timoshenko", 10, bodies=[body])
     a = 0.4
-    f = bm.floating_frame_matrices(modes, root_radius=a)
+    f = bmf.floating_frame_matrices(modes, root_radius=a)
     rng = np.random.default_rng(3)
     q0 = rng.normal(size=3) * 0.02 / np.abs(modes.v(1.0)).max()
     qd0 = rng.normal(size=3) * 0.2 / np.abs(modes.v(1.0)).max()
@@ -308,7 +310,7 @@ def test_kinetic_energy_quadratic_form_matches_exact_kinematics_to_third_order()
 
 def test_point_kinematics_of_an_offset_point():
     modes = bm.beam_modes(solid_rectangle(0.85, 0.1, 0.06), "clamped_free", 2)
-    pk = bm.point_kinematics(modes, 0.29, offset=(0.0, 0.09), root_radius=0.05)
+    pk = bmf.point_kinematics(modes, 0.29, offset=(0.0, 0.09), root_radius=0.05)
     assert np.allclose(pk.P, [0.34, 0.09])
     q = np.array([1e-3, -4e-4])
     psi = modes.psi(0.29) @ q
@@ -332,7 +334,7 @@ def test_first_frequency_of_a_rotating_cantilever_rises_with_speed_as_published(
     unit = np.sqrt(beam.bending_stiffness / (beam.mass_per_length * beam.length ** 4))
     errors = {}
     for n in (2, 3, 4):
-        f = bm.floating_frame_matrices(bm.beam_modes(beam, "clamped_free", n, "euler_bernoulli", 20))
+        f = bmf.floating_frame_matrices(bm.beam_modes(beam, "clamped_free", n, "euler_bernoulli", 20))
         rates = np.array(list(ROTATING_CANTILEVER)) * unit
         in_plane = np.array([f.rotating_frequencies(r)[0] for r in rates])
         assert np.all(np.diff(in_plane) > 0.0)                      # stiffening beats softening
@@ -342,7 +344,7 @@ def test_first_frequency_of_a_rotating_cantilever_rises_with_speed_as_published(
     assert errors[2].max() > errors[3].max() > errors[4].max()     # converges with modes kept
     assert errors[4].max() < 1.5e-3
     # Southwell: ω² = ω0² + K1 Ω² for small Ω with K1 = 1.193 (flapwise), 0.193 in-plane
-    f = bm.floating_frame_matrices(bm.beam_modes(beam, "clamped_free", 4, "euler_bernoulli", 20))
+    f = bmf.floating_frame_matrices(bm.beam_modes(beam, "clamped_free", 4, "euler_bernoulli", 20))
     small = 0.05 * unit
     k1 = (f.rotating_frequencies(small)[0] ** 2 - f.frequencies[0] ** 2) / small ** 2
     assert k1 + 1.0 == pytest.approx(1.193, abs=2e-3)
@@ -366,7 +368,7 @@ def test_full_fe_with_centrifugal_geometric_stiffness_reproduces_the_table():
 def test_self_weight_buckling_of_a_standing_column_is_greenhills():
     # a standing cantilever buckles under its own weight at ρAgL³/EI = 7.837 (Greenhill 1881)
     beam = hong_cai_beam()
-    f = bm.floating_frame_matrices(bm.beam_modes(beam, "clamped_free", 4, "euler_bernoulli", 20))
+    f = bmf.floating_frame_matrices(bm.beam_modes(beam, "clamped_free", 4, "euler_bernoulli", 20))
     unit = beam.bending_stiffness / (beam.mass_per_length * beam.length ** 3)
 
     def lowest(load):   # body force along the beam axis toward the root (gravity on a standing column)
@@ -381,7 +383,7 @@ def test_tip_load_buckling_is_euler_or_engesser(theory):
     beam = solid_rectangle(1.0, 0.2, 0.1)
     heavy = 1.0e6
     modes = bm.beam_modes(beam, "clamped_free", 4, theory, 20, bodies=[bm.AttachedBody(1.0, heavy)])
-    f = bm.floating_frame_matrices(modes)
+    f = bmf.floating_frame_matrices(modes)
     euler = np.pi ** 2 * beam.bending_stiffness / (4 * beam.length ** 2)
     expected = euler if theory == "euler_bernoulli" else euler / (1 + euler / beam.shear_stiffness)
 
@@ -397,15 +399,15 @@ def test_tip_load_buckling_is_euler_or_engesser(theory):
 
 def test_rig_beams_from_the_parameter_file():
     params = load_params()
-    rig = bm.rig_beams(params)
+    rig = bmf.rig_beams(params)
     s = params.structure
     assert rig.arm.n_modes == s.modes_per_beam and rig.cross_horizontal.n_modes == s.out_of_plane_modes
     arm = bm.BeamSectionProperties.from_structure(s, s.arm_length)
-    assert np.allclose(rig.arm.frequencies, bm.timoshenko_frequencies(arm, "clamped_free", s.modes_per_beam),
+    assert np.allclose(rig.arm.frequencies, bma.timoshenko_frequencies(arm, "clamped_free", s.modes_per_beam),
                        rtol=2e-3)
     cross = bm.BeamSectionProperties.from_structure(s, s.cross_beam_length)
     assert np.allclose(rig.cross_vertical.frequencies,
-                       bm.timoshenko_frequencies(cross, "clamped_clamped", s.modes_per_beam), rtol=3e-3)
+                       bma.timoshenko_frequencies(cross, "clamped_clamped", s.modes_per_beam), rtol=3e-3)
     # beam 4 carries ramming mass + shell: total mass, combined centre and inertia (parallel axes)
     body = rig.tail_body
     assert body.mass == pytest.approx(s.ramming_mass.mass + s.shell.mass)
@@ -413,13 +415,13 @@ def test_rig_beams_from_the_parameter_file():
     assert s.cross_beam_x - s.tail_beam_length - body.offset[0] == pytest.approx(x_c)
     assert body.inertia > s.ramming_mass.inertia + s.shell.inertia
     # lighter without the shell: higher first frequency of beam 4
-    unloaded = bm.rig_beams(replace_params(params, {"effects.shell_load": False}))
+    unloaded = bmf.rig_beams(replace_params(params, {"effects.shell_load": False}))
     assert unloaded.tail.frequencies[0] > rig.tail.frequencies[0]
     # beam 4 points toward the axis: compressed by the centrifugal load (D < 0), beams 1, 2 stretched
     assert np.all(np.diag(rig.tail_frame.stiffening_centrifugal) < 0)
     assert np.all(np.diag(rig.arm_frame.stiffening_centrifugal) > 0)
     assert rig.rod_attachment == pytest.approx((0.34 - s.arm_root_x, 0.09))
-    zero = bm.rig_beams(replace_params(params, {"effects.dynamic_stiffening": False}))
+    zero = bmf.rig_beams(replace_params(params, {"effects.dynamic_stiffening": False}))
     assert np.allclose(zero.arm_frame.stiffening_centrifugal, 0.0)
     arrays = rig.arm_frame.arrays()
     assert all(a.dtype == np.float64 for a in arrays.values())

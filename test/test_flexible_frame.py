@@ -10,9 +10,11 @@ from scipy.linalg import eigh
 
 from shell_manipulator_sim.io.bags import read_signals
 from shell_manipulator_sim.model import flexible_frame as ff
+from shell_manipulator_sim.model import flexible_frame_fe as fe_model
+from shell_manipulator_sim.model import flexible_frame_reduction as ffr
 from shell_manipulator_sim.model import frame as fr
 from shell_manipulator_sim.model.simulation import Simulator, simulate, write_simulation_bag
-from shell_manipulator_sim.model.system import energy_terms
+from shell_manipulator_sim.model.build import energy_terms
 from shell_manipulator_sim.params import load_params, replace_params
 
 
@@ -23,7 +25,7 @@ def params():
 
 @pytest.fixture(scope="module")
 def reduced(params):
-    return ff.reduced_frame(params)
+    return ffr.reduced_frame(params)
 
 
 def local(params, x, y):
@@ -50,7 +52,7 @@ def fe_rigid_mode_count(tilt) -> int:
 
 
 def test_fe_frame_has_the_rigid_frames_mass_and_inertia(params):
-    fe = ff.frame_fe(params)
+    fe = fe_model.frame_fe(params)
     rigid = fr.frame_properties(replace_params(params, {"effects.flexible_frame": False}))
     mass, first, second = fe.mass_properties
     assert mass == pytest.approx(rigid.mass, rel=1e-12)
@@ -59,7 +61,7 @@ def test_fe_frame_has_the_rigid_frames_mass_and_inertia(params):
     assert second[0, 0] + second[1, 1] == pytest.approx(rigid.axis_inertia, rel=1e-3)
     # rigid-body modes X, Y, Z, theta carry no strain energy (whatever holds the hub tilts)
     for tilt in TILT_MODELS:
-        fe_t = ff.frame_fe(with_tilt(params, tilt))
+        fe_t = fe_model.frame_fe(with_tilt(params, tilt))
         assert np.abs(fe_t.stiffness @ fe_t.rigid_modes).max() < 1e-6 * np.abs(fe_t.stiffness).max(), tilt
 
 
@@ -68,7 +70,7 @@ def test_reduced_frequencies_match_the_fe_eigenvalues(params, tilt):
     """Craig-Bampton + mean axes: the kept modes are the FE frame's free modes, per bearing tilt model (the
     frame's rigid tilts about X, Y are zero-frequency modes of the reduced body unless the bearings hold them)."""
     p = with_tilt(params, tilt)
-    reduced = ff.reduced_frame(p)
+    reduced = ffr.reduced_frame(p)
     fe = reduced.fe
     assert (fe.n_dof == 488) == (tilt == "locked")                 # the 4 hub tilt DOFs exist unless locked
     nr = fe_rigid_mode_count(tilt)
@@ -83,7 +85,7 @@ def test_reduced_frequencies_match_the_fe_eigenvalues(params, tilt):
     assert np.allclose(elastic[:8], exact[:8], rtol=5e-3), (elastic[:8], exact[:8])
     assert np.all(elastic[:8] >= exact[:8] * (1 - 1e-9))           # Rayleigh-Ritz: from above
     # modes faster than 4 maximum steps (of the flexible frame) per period are dropped (and only those)
-    limit = ff.MODE_STEP_LIMIT / (2 * np.pi * p.solver.flexible_max_step)
+    limit = ffr.MODE_STEP_LIMIT / (2 * np.pi * p.solver.flexible_max_step)
     assert model.max() <= limit and all(f > limit for f in reduced.dropped_hz)
     # mean axes: the modes carry no momentum (block-diagonal mass matrix)
     m_red = reduced.shapes.T @ fe.mass @ reduced.shapes
@@ -101,7 +103,7 @@ def rigid_body_statics(fe, params):
     g = params.environment.gravity
     gravity = np.array([-g * math.sin(th), -g * math.cos(th), 0.0])      # frame-local, per unit mass
     mass, first, _ = fe.mass_properties
-    cylinder = ff._cylinder_direction(params)
+    cylinder = fe_model.cylinder_direction(params)
     columns = []
     for name, direction in (("left_bearing", (1, 0, 0)), ("left_bearing", (0, 1, 0)), ("left_bearing", (0, 0, 1)),
                             ("right_bearing", (1, 0, 0)), ("right_bearing", (0, 1, 0)), ("cylinder_B", cylinder)):
@@ -120,14 +122,14 @@ def test_free_tilts_make_the_journal_loads_those_of_rigid_body_statics(params):
         for shear in (1.0, 0.5):
             p = with_tilt(params, tilt)
             p = replace_params(p, {"structure.material.shear_modulus": shear * p.structure.material.shear_modulus})
-            s = ff.static_journal_loads(p)
+            s = fe_model.static_journal_loads(p)
             loads[tilt, shear] = np.concatenate([s["left"], s["right"][:2], [s["cylinder_force"]]])
     p = with_tilt(params, "free")
-    statics = rigid_body_statics(ff.frame_fe(p), p)
+    statics = rigid_body_statics(fe_model.frame_fe(p), p)
     scale = np.abs(statics).max()
     for shear in (1.0, 0.5):
         assert np.allclose(loads["free", shear], statics, atol=1e-6 * scale), (loads["free", shear], statics)
-    weight = ff.frame_fe(p).mass_properties[0] * p.environment.gravity
+    weight = fe_model.frame_fe(p).mass_properties[0] * p.environment.gravity
     assert np.linalg.norm(statics[3:5]) == pytest.approx(weight / 2, rel=0.01)   # hubs symmetric about G in z
     # locked: the torsionally softer frame hands more of the moment to the journal forces
     locked_right = {shear: np.linalg.norm(loads["locked", shear][3:5]) for shear in (1.0, 0.5)}
@@ -140,7 +142,7 @@ def test_tilt_stiffness_moves_the_load_split_monotonically_from_free_to_locked(p
     """Linear bearing tilt springs: the right journal load falls monotonically from the free-tilt value to the
     locked one as the stiffness grows; the limits are the free and the locked frames."""
     def right(p):
-        return np.linalg.norm(ff.static_journal_loads(p)["right"])
+        return np.linalg.norm(fe_model.static_journal_loads(p)["right"])
 
     free, locked = right(with_tilt(params, "free")), right(with_tilt(params, "locked"))
     stiffnesses = 10.0 ** np.arange(1, 12, 2)
@@ -157,28 +159,28 @@ def test_bearing_tilt_moment_has_free_play_of_2c_over_L(params):
     loads) and in the compiled right-hand side at the initial state."""
     j = params.joints
     p = with_tilt(params, "free_play")
-    springs = ff.tilt_springs(p)
+    springs = fe_model.tilt_springs(p)
     play = 2.0 * j.radial_clearance / j.contact_length
     assert springs.free_play == pytest.approx(play) and springs.stiffness == j.tilt_stiffness
     direction = np.array([0.6, -0.8])
     assert np.all(springs.moment(0.999 * play * direction) == 0.0)
     assert np.allclose(springs.moment(3.0 * play * direction), -j.tilt_stiffness * 2.0 * play * direction)
     # statics: free tilts sag the hubs by ~5e-3 rad under gravity (> 2c/L = 1.25e-3 at c = 25 um)
-    free = ff.static_journal_loads(with_tilt(params, "free"))
+    free = fe_model.static_journal_loads(with_tilt(params, "free"))
     fe, u = free["fe"], free["displacement"]
     sag = max(np.linalg.norm(fe.tilt_rows(h) @ u) for h in ("left_bearing", "right_bearing"))
     assert sag > 3 * play
-    wide = ff.static_journal_loads(with_tilt(params, "free_play", **{
+    wide = fe_model.static_journal_loads(with_tilt(params, "free_play", **{
         "joints.radial_clearance": 1.05 * sag * j.contact_length / 2.0}))
     assert np.allclose(wide["right"], free["right"], rtol=1e-9) and np.allclose(wide["left"], free["left"], rtol=1e-9)
-    tight = ff.static_journal_loads(p)
-    linear = ff.static_journal_loads(with_tilt(params, "linear"))
+    tight = fe_model.static_journal_loads(p)
+    linear = fe_model.static_journal_loads(with_tilt(params, "linear"))
     r = {k: np.linalg.norm(v["right"]) for k, v in (("free", free), ("tight", tight), ("linear", linear))}
     assert r["linear"] < r["tight"] < r["free"], r               # the play lets the hubs tilt further first
     # compiled RHS at the static initial state: moment k (|a| - a0) on the modal forces (R^T M)
-    red = ff.reduced_frame(p)
-    bv = ff.flexible_frame_vector(p, red)
-    q = ff.initial_coordinates(p, red)
+    red = ffr.reduced_frame(p)
+    bv = ffr.flexible_frame_vector(p, red)
+    q = ffr.initial_coordinates(p, red)
     for scale, engaged in ((1.0, True), (0.5 * play / sag, False)):
         y = q.copy()
         y[ff.N_RIGID:] *= scale
@@ -201,20 +203,20 @@ def test_clearances_share_one_reduction_with_their_own_free_play(params):
 
     small = with_tilt(params, "free_play")
     wide = replace_params(small, {"joints.radial_clearance": 0.5e-3})
-    ff._REDUCED.clear()
-    cold = ff.reduced_frame(wide)
-    ff._REDUCED.clear()
-    ff.reduced_frame(small)
-    reused = ff.reduced_frame(wide)
-    assert len(ff._REDUCED) == 1 and reused.frequencies is ff.reduced_frame(small).frequencies
+    ffr._REDUCED.clear()
+    cold = ffr.reduced_frame(wide)
+    ffr._REDUCED.clear()
+    ffr.reduced_frame(small)
+    reused = ffr.reduced_frame(wide)
+    assert len(ffr._REDUCED) == 1 and reused.frequencies is ffr.reduced_frame(small).frequencies
     np.testing.assert_array_equal(cold.frequencies, reused.frequencies)
     np.testing.assert_array_equal(cold.tilt_rows, reused.tilt_rows)
     play = 2.0 * 0.5e-3 / params.joints.contact_length
     assert reused.fe.tilt.free_play == pytest.approx(play) and reused.info["tilt_free_play_rad"] == pytest.approx(play)
-    np.testing.assert_array_equal(ff.flexible_frame_vector(wide, reused), ff.flexible_frame_vector(wide, cold))
-    np.testing.assert_array_equal(ff.initial_coordinates(wide, reused), ff.initial_coordinates(wide, cold))
+    np.testing.assert_array_equal(ffr.flexible_frame_vector(wide, reused), ffr.flexible_frame_vector(wide, cold))
+    np.testing.assert_array_equal(ffr.initial_coordinates(wide, reused), ffr.initial_coordinates(wide, cold))
     run = simulate(wide, 0.25)
-    ff._REDUCED.clear()
+    ffr._REDUCED.clear()
     fresh = simulate(wide, 0.25)
     np.testing.assert_array_equal(run.states, fresh.states)
 
@@ -245,7 +247,7 @@ def test_static_journal_loads_and_deflection_match_the_fe_static_solution(params
     springs solved by Newton in the FE, applied in the compiled right-hand side)."""
     p, r = hold(params, tilt)
     keep = r.t > 0.5
-    static = ff.static_journal_loads(p)
+    static = fe_model.static_journal_loads(p)
     for side in ("left", "right"):
         sim = local(p, r.signals[f"contact_{side}_x"][keep].mean(), r.signals[f"contact_{side}_y"][keep].mean())
         expected = static[side][:2]
@@ -253,7 +255,7 @@ def test_static_journal_loads_and_deflection_match_the_fe_static_solution(params
     assert r.signals["cylinder_force"][keep].mean() == pytest.approx(static["cylinder_force"], rel=2e-3)
     # the static equilibrium of the FE solution: journal and cylinder forces carry the weight (the bearings'
     # tilt moments make no force); the cylinder's small Z component goes to the left journal's axial stop
-    e = ff._cylinder_direction(p)
+    e = fe_model.cylinder_direction(p)
     weight = static["fe"].mass_properties[0] * p.environment.gravity * np.array([0.0, 1.0, 0.0])  # +y at -180 deg
     assert np.allclose(static["left"] + static["right"] + static["cylinder_force"] * e + weight, 0.0,
                        atol=1e-6 * np.linalg.norm(weight))
@@ -269,10 +271,10 @@ def test_static_journal_loads_and_deflection_match_the_fe_static_solution(params
         assert abs(static["left"][1]) == pytest.approx(1755.0, rel=2e-3)
         assert abs(static["right"][1]) == pytest.approx(572.0, rel=2e-3)
     else:                           # compliant: in between; the reported moment is the spring's
-        locked = np.linalg.norm(ff.static_journal_loads(with_tilt(params, "locked"))["right"])
+        locked = np.linalg.norm(fe_model.static_journal_loads(with_tilt(params, "locked"))["right"])
         assert locked * 1.05 < right < 0.97 * w / 2
         tilt = r.column("tilt_right")[keep].mean()
-        springs = ff.tilt_springs(p)
+        springs = fe_model.tilt_springs(p)
         expected = springs.stiffness * max(tilt - springs.free_play, 0.0)
         assert tilt > springs.free_play
         assert r.column("tilt_moment_right")[keep].mean() == pytest.approx(expected, rel=1e-3)
@@ -293,7 +295,7 @@ def _gauge_moment(fe, u, gauge):
     for el in fe.elements:
         if node not in (el.a, el.b):
             continue
-        k, _, _, _ = ff.element_matrices(el.length, fe.element_data)
+        k, _, _, _ = fe_model.element_matrices(el.length, fe.element_data)
         T = np.kron(np.eye(4), el.axes)
         f = k @ (T @ np.concatenate([full[6 * el.a:6 * el.a + 6], full[6 * el.b:6 * el.b + 6]]))
         # end moment r3: at the b end it is the internal moment, at the a end its negative
@@ -304,7 +306,7 @@ def _gauge_moment(fe, u, gauge):
 def test_strain_is_gauge_distance_times_curvature(held):
     p, r = held
     keep = r.t > 0.5
-    static = ff.static_journal_loads(p)
+    static = fe_model.static_journal_loads(p)
     fe, u = static["fe"], static["displacement"]
     d = p.structure.strain_gauge.distance
     ei = p.structure.material.youngs_modulus * p.structure.section.inertia_in_plane
@@ -321,10 +323,10 @@ def test_strain_is_gauge_distance_times_curvature(held):
 def test_geometric_stiffness_gives_the_fe_prestress_frequencies(params, reduced):
     """A uniform pull along the arms (frame x) stiffens the frame as the prestressed FE model (K + f K_G)."""
     fe = reduced.fe
-    cons = ff.installed_constraints(fe, params)
+    cons = fe_model.installed_constraints(fe, params)
     f = 400.0                                                    # m/s^2: a large load to see the shift
-    u_x, _ = ff.supported_static(fe, cons, fe.mass @ fe.rigid_modes[:, 0], free_play=False)
-    kg = ff.geometric_stiffness(fe, ff._axial_forces(fe, u_x))
+    u_x, _ = fe_model.supported_static(fe, cons, fe.mass @ fe.rigid_modes[:, 0], free_play=False)
+    kg = fe_model.geometric_stiffness(fe, fe_model.axial_forces(fe, u_x))
     tilt = {ff.TILT_NONE: "locked", ff.TILT_LINEAR: "linear" if fe.tilt.stiffness > 0 else "free",
             ff.TILT_FREE_PLAY: "free_play"}[fe.tilt.mode]
     nr = fe_rigid_mode_count(tilt)
@@ -335,7 +337,7 @@ def test_geometric_stiffness_gives_the_fe_prestress_frequencies(params, reduced)
     shift_fe, shift_red = w_fe / w0 - 1.0, w_red / reduced.frequencies[zero:zero + 6] - 1.0
     assert np.abs(shift_fe).max() > 0.01                          # the load is large enough to matter
     assert np.allclose(shift_red, shift_fe, atol=0.1 * np.abs(shift_fe).max())
-    zero = ff.reduced_frame(replace_params(params, {"effects.dynamic_stiffening": False}))
+    zero = ffr.reduced_frame(replace_params(params, {"effects.dynamic_stiffening": False}))
     assert np.all(zero.stiffening_x == 0.0) and np.all(zero.stiffening_centrifugal == 0.0)
     assert np.abs(reduced.stiffening_centrifugal).max() > 0.0
 
@@ -377,7 +379,7 @@ def test_energy_is_conserved_without_damping_and_friction(params, stiffening, ti
         assert spring.max() > 1e-2 and spring.max() - spring.min() > 1e-2, (spring.min(), spring.max())
         if clearance is not None:
             tilt_right = r.column("tilt_right")
-            assert tilt_right.min() < ff.tilt_springs(p).free_play < tilt_right.max()
+            assert tilt_right.min() < fe_model.tilt_springs(p).free_play < tilt_right.max()
             # in and out of the free play: zero moment inside it, the spring's moment beyond it
             moment = r.column("tilt_moment_right")
             free = float(np.mean(moment == 0.0))

@@ -8,7 +8,7 @@ import pytest
 
 from shell_manipulator_sim.model import frame as fr
 from shell_manipulator_sim.model.simulation import Simulator, simulate
-from shell_manipulator_sim.model.system import energy_terms
+from shell_manipulator_sim.model.build import energy_terms
 from shell_manipulator_sim.params import load_params, replace_params
 
 

@@ -9,6 +9,7 @@ from scipy.linalg import expm
 
 from shell_manipulator_sim.errors import SimulationError
 from shell_manipulator_sim.model import system as sy
+from shell_manipulator_sim.model.records import LATCH_AT
 from shell_manipulator_sim.model.simulation import PressureInput, Simulator, simulate
 from shell_manipulator_sim.params import load_params, replace_params
 from shell_manipulator_sim.solver import problems as pb
@@ -58,7 +59,7 @@ def test_error_control_on_a_linear_oscillator(tab):
         integ, t, y = linear_run(A, y0, 2.0, rtol, tab=tab)
         exact = np.array([expm(A * ti) @ y0 for ti in t])
         errors.append((np.abs(y - exact) / np.abs(exact).max(axis=0)).max())   # relative to each amplitude
-        steps.append(integ.stats[pb.ST_STEPS])
+        steps.append(integ.stats[pb.ST.steps])
         assert errors[-1] < 100 * rtol                    # global error over 6 periods (~100-900 steps)
     assert errors[0] > 10 * errors[1] > 100 * errors[2]  # and it follows the tolerance
     # 5th-order local error: 100x tighter tolerance costs about 100^(1/5) = 2.5x the steps
@@ -106,12 +107,12 @@ def test_contact_onset_is_located_and_its_rate_latched():
     zero = PressureInput([0.0, 1.0], [0.0, 0.0], [0.0, 0.0])
     sim = Simulator(params, zero)
     sim.advance(math.sqrt(2 * c / g) + 2e-5)      # just after the onset, still in contact
-    onset = sim.integrator.stats[pb.ST_ONSET:pb.ST_ONSET + 2]
-    latched = sim.integrator.latch[sy.LATCH_RATE:sy.LATCH_RATE + 2]
-    assert np.all(sim.integrator.latch[sy.LATCH_FLAG:sy.LATCH_FLAG + 2] == 1.0)
+    onset = sim.integrator.stats[pb.ST.onset:pb.ST.onset + 2]
+    latched = sim.integrator.latch[LATCH_AT.rate:LATCH_AT.rate + 2]
+    assert np.all(sim.integrator.latch[LATCH_AT.flag:LATCH_AT.flag + 2] == 1.0)
     assert onset == pytest.approx(math.sqrt(2 * c / g), rel=1e-5)
     assert latched == pytest.approx(math.sqrt(2 * g * c), rel=1e-4)
-    assert sim.integrator.stats[pb.ST_EVENT_REJECTS] >= 1
+    assert sim.integrator.stats[pb.ST.event_rejects] >= 1
 
 
 def test_penetration_beyond_the_limit_stops_with_the_contact_named():

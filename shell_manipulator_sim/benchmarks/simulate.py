@@ -33,11 +33,11 @@ def python_kernels():
     """Run the model's numba functions as plain Python (their .py_func) inside the block."""
     from numba.core.registry import CPUDispatcher
 
-    from ..model import contact, flexible_frame, frame, friction, hydraulics, reference, system
+    from ..model import contact, flexible_frame, frame, friction, hydraulics, linear_solve, reference, system
     from ..solver import problems
 
     swapped = []
-    for module in (contact, flexible_frame, frame, friction, hydraulics, reference, system, problems):
+    for module in (contact, flexible_frame, frame, friction, hydraulics, linear_solve, reference, system, problems):
         for name, value in list(vars(module).items()):
             if isinstance(value, CPUDispatcher):
                 swapped.append((module, name, value))
@@ -66,11 +66,13 @@ def baseline_rate(params, window: float) -> dict:
     from scipy.integrate import solve_ivp
 
     from ..model import system as sy
+    from ..model.build import build_model
+    from ..model.records import LATCH, OUTPUTS
 
-    model = sy.build_model(params)
+    model = build_model(params)
     W, S = sy.make_workspace(model.n_q)
-    latch = np.zeros(sy.N_LATCH)
-    aux = np.zeros(sy.N_AUX)
+    latch = np.zeros(LATCH.size)
+    aux = np.zeros(OUTPUTS.size)
     empty = np.zeros(0)
     s = params.solver
     calls = [0]

@@ -1,7 +1,7 @@
 """Hub–beam benchmark (model-reference.md §3.3, §3.6, validation case V1): a flexible beam on a rotating hub.
 
 Coordinates (θ, q): hub angle from the global X axis and the beam's modal coordinates. With the invariants
-of `beam.FloatingBeamMatrices` (J(q) = J_hub + J + 2 f_cᵀq + qᵀ(M_soft − D)q, b(q) = S + Wᵀq):
+of `beam_floating.FloatingBeamMatrices` (J(q) = J_hub + J + 2 f_cᵀq + qᵀ(M_soft − D)q, b(q) = S + Wᵀq):
 
     [ J(q)   b(q)ᵀ ] [θ̈]   [ τ − θ̇ J'(q)·q̇ − q̇ᵀW q̇ − ∂V/∂θ                          ]
     [ b(q)   M     ] [q̈] = [ θ̇²(f_c + (M_soft − D)q) + θ̇(W − Wᵀ)q̇ − K q − C q̇ − ∂V/∂q ]
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .beam import (AttachedBody, BeamModes, BeamSectionProperties, FloatingBeamMatrices, Theory, beam_modes,
-                   floating_frame_matrices)
+from .beam import AttachedBody, BeamModes, BeamSectionProperties, Theory, beam_modes
+from .beam_floating import FloatingBeamMatrices, floating_frame_matrices
 
 
 def hong_cai_beam(shear_modulus_ratio: float = 1.0 / 2.6, shear_factor: float = 5.0 / 6.0) -> BeamSectionProperties:

@@ -33,23 +33,26 @@ import numpy as np
 
 from ..errors import ConfigError, DataError
 from ..io.bags import Series
+from . import build as bd
 from . import system as sy
+from .records import OUT, OUTPUTS
 
-# sim signal key -> aux column
-SIGNAL_COLUMNS: dict[str, int] = {
-    "hub_angle": sy.AUX_THETA, "hub_rate": sy.AUX_RATE,
-    "piston_position": sy.AUX_XP, "piston_velocity": sy.AUX_VP,
-    "pressure_rodless": sy.AUX_PA, "pressure_rod": sy.AUX_PB,
-    "strain_beam1": sy.AUX_STRAIN1, "strain_beam2": sy.AUX_STRAIN2,
-    "contact_left_x": sy.AUX_FLX, "contact_left_y": sy.AUX_FLY, "contact_left_z": sy.AUX_FLZ,
-    "contact_left_torque": sy.AUX_TL,
-    "contact_right_x": sy.AUX_FRX, "contact_right_y": sy.AUX_FRY, "contact_right_z": sy.AUX_FRZ,
-    "contact_right_torque": sy.AUX_TR,
-    "eccentricity_left_x": sy.AUX_ELX, "eccentricity_left_y": sy.AUX_ELY, "eccentricity_left_z": sy.AUX_ELZ,
-    "eccentricity_right_x": sy.AUX_ERX, "eccentricity_right_y": sy.AUX_ERY, "eccentricity_right_z": sy.AUX_ERZ,
-    "tip_deflection": sy.AUX_TIP, "tip_velocity": sy.AUX_TIP_RATE,
-    "cylinder_force": sy.AUX_FC, "cylinder_friction": sy.AUX_FF,
+# sim signal key -> output name (records.OUTPUTS); the aux column follows from the layout
+SIGNAL_OUTPUTS: dict[str, str] = {
+    "hub_angle": "theta", "hub_rate": "theta_rate",
+    "piston_position": "x_p", "piston_velocity": "v_p",
+    "pressure_rodless": "p_A", "pressure_rod": "p_B",
+    "strain_beam1": "strain_beam1", "strain_beam2": "strain_beam2",
+    "contact_left_x": "F_left_x", "contact_left_y": "F_left_y", "contact_left_z": "F_left_z",
+    "contact_left_torque": "torque_left",
+    "contact_right_x": "F_right_x", "contact_right_y": "F_right_y", "contact_right_z": "F_right_z",
+    "contact_right_torque": "torque_right",
+    "eccentricity_left_x": "e_left_x", "eccentricity_left_y": "e_left_y", "eccentricity_left_z": "e_left_z",
+    "eccentricity_right_x": "e_right_x", "eccentricity_right_y": "e_right_y", "eccentricity_right_z": "e_right_z",
+    "tip_deflection": "tip_deflection", "tip_velocity": "tip_velocity",
+    "cylinder_force": "F_C", "cylinder_friction": "F_f",
 }
+SIGNAL_COLUMNS: dict[str, int] = {key: OUTPUTS.index(name) for key, name in SIGNAL_OUTPUTS.items()}
 SIDES = ("left", "right")
 
 
@@ -103,7 +106,7 @@ class SimulationResult:
     signals: dict[str, np.ndarray]
     contact_state: dict[str, np.ndarray]
     stats: dict
-    aux: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, sy.N_AUX)))
+    aux: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, OUTPUTS.size)))
     states: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
     state_names: list[str] = field(default_factory=list)
     derived: dict[str, np.ndarray] = field(default_factory=dict)
@@ -115,8 +118,8 @@ class SimulationResult:
         return Series(self.t, self.signals[key], spec.unit, topic.name)
 
     def column(self, name: str) -> np.ndarray:
-        """Any aux output by name (system.AUX_NAMES), e.g. 'gap_left', 'F_n_right', 'theta_ref'."""
-        return self.aux[:, sy.AUX_NAMES.index(name)]
+        """Any aux output by name (records.OUTPUTS.names), e.g. 'gap_left', 'F_n_right', 'theta_ref'."""
+        return self.aux[:, OUTPUTS.index(name)]
 
     def state(self, name: str) -> np.ndarray:
         return self.states[:, self.state_names.index(name)]
@@ -126,8 +129,8 @@ def contact_states(aux: np.ndarray) -> dict[str, np.ndarray]:
     """0 free flight, 1 line contact (radial), 2 annular-plane contact (axial), 3 both."""
     out = {}
     for k, side in enumerate(SIDES):
-        radial = aux[:, sy.AUX_GAP + k] > 0.0
-        axial = aux[:, sy.AUX_GAP + 2 + k] > 0.0
+        radial = aux[:, OUT.gap + k] > 0.0
+        axial = aux[:, OUT.gap + 2 + k] > 0.0
         out[side] = (radial.astype(np.int8) + 2 * axial.astype(np.int8)).astype(np.int8)
     return out
 
@@ -155,7 +158,7 @@ class Simulator:
         self.output_rate = float(output_rate or params.solver.output_rate)
         if not self.output_rate > 0:
             raise ConfigError("parameters", "solver.output_rate", f"must be > 0, got {self.output_rate}")
-        self.model = sy.build_model(params, initial_pressures, pressure_driven)
+        self.model = bd.build_model(params, initial_pressures, pressure_driven)
         self._initial_pressures = initial_pressures
         self._tableau = tableau or solver_tableau(params.solver.method, self.model.info["frame"] == "flexible")
         self.reset()
@@ -220,29 +223,29 @@ class Simulator:
         st = self.integrator.stats
         sim_time = self.t
         out = {
-            "steps": int(st[pb.ST_STEPS]), "rejected_steps": int(st[pb.ST_REJECTED]),
-            "event_rejected_steps": int(st[pb.ST_EVENT_REJECTS]), "rhs_evaluations": int(st[pb.ST_EVALS]),
+            "steps": int(st[pb.ST.steps]), "rejected_steps": int(st[pb.ST.rejected]),
+            "event_rejected_steps": int(st[pb.ST.event_rejects]), "rhs_evaluations": int(st[pb.ST.evaluations]),
             "wall_time_s": self._wall, "sim_time_s": sim_time,
             "real_time_factor": sim_time / self._wall if self._wall > 0 else math.inf,
-            "min_step_s": float(st[pb.ST_HMIN]) if st[pb.ST_STEPS] else math.nan,
-            "max_step_s": float(st[pb.ST_HMAX]),
+            "min_step_s": float(st[pb.ST.h_min]) if st[pb.ST.steps] else math.nan,
+            "max_step_s": float(st[pb.ST.h_max]),
         }
         settle = self.model.params.motion.settle_time
-        after = st[pb.ST_TIME_AFTER]
-        out["max_radial_force_N"] = {s: float(st[pb.ST_FMAX_ACTUATED + k]) for k, s in enumerate(SIDES)}
-        out["max_axial_force_N"] = {s: float(st[pb.ST_FMAX_ACTUATED + 2 + k]) for k, s in enumerate(SIDES)}
-        out["max_radial_force_whole_run_N"] = {s: float(st[pb.ST_FMAX + k]) for k, s in enumerate(SIDES)}
-        out["max_axial_force_whole_run_N"] = {s: float(st[pb.ST_FMAX + 2 + k]) for k, s in enumerate(SIDES)}
-        out["max_penetration_m"] = {s: float(st[pb.ST_DMAX + k]) for k, s in enumerate(SIDES)}
-        out["max_axial_penetration_m"] = {s: float(st[pb.ST_DMAX + 2 + k]) for k, s in enumerate(SIDES)}
+        after = st[pb.ST.time_after_settle]
+        out["max_radial_force_N"] = {s: float(st[pb.ST.f_max_actuated + k]) for k, s in enumerate(SIDES)}
+        out["max_axial_force_N"] = {s: float(st[pb.ST.f_max_actuated + 2 + k]) for k, s in enumerate(SIDES)}
+        out["max_radial_force_whole_run_N"] = {s: float(st[pb.ST.f_max + k]) for k, s in enumerate(SIDES)}
+        out["max_axial_force_whole_run_N"] = {s: float(st[pb.ST.f_max + 2 + k]) for k, s in enumerate(SIDES)}
+        out["max_penetration_m"] = {s: float(st[pb.ST.d_max + k]) for k, s in enumerate(SIDES)}
+        out["max_axial_penetration_m"] = {s: float(st[pb.ST.d_max + 2 + k]) for k, s in enumerate(SIDES)}
         out["contact_fraction_after_actuation"] = {
-            s: float(st[pb.ST_CONTACT_TIME + k] / after) if after > 0 else math.nan for k, s in enumerate(SIDES)}
+            s: float(st[pb.ST.contact_time + k] / after) if after > 0 else math.nan for k, s in enumerate(SIDES)}
         out["left_contact_fraction_after_actuation"] = out["contact_fraction_after_actuation"]["left"]
-        onset = st[pb.ST_ONSET + 1]
+        onset = st[pb.ST.onset + 1]
         out["right_permanent_contact_time_s"] = float(onset) if np.isfinite(onset) else None
         out["permanent_contact_time_s"] = {
-            s: (float(st[pb.ST_ONSET + k]) if np.isfinite(st[pb.ST_ONSET + k]) else None) for k, s in enumerate(SIDES)}
-        out["impacts"] = {s: int(st[pb.ST_IMPACTS + k]) for k, s in enumerate(SIDES)}
+            s: (float(st[pb.ST.onset + k]) if np.isfinite(st[pb.ST.onset + k]) else None) for k, s in enumerate(SIDES)}
+        out["impacts"] = {s: int(st[pb.ST.impacts + k]) for k, s in enumerate(SIDES)}
         out["settle_time_s"] = settle
         out["frame"] = self.model.info.get("frame", "rigid")
         out["elastic_modes"] = self.model.n_body - (4 if out["frame"] == "flexible" else 6)

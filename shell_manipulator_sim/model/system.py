@@ -23,10 +23,11 @@ Explicit choice: a is the derivative of a first-order filter on the piston veloc
 v_filter' = (v - v_filter) / tau_a, a = (v - v_filter) / tau_a (tau_a = ACCELERATION_FILTER_TIME); friction
 uses a only for the sign of v a (accelerating or decelerating film phase), where a 2 ms lag is harmless.
 
-The compiled code gets a header vector P (H_* below) and one float64 vector per module (frame.py,
+The compiled code gets a header vector P (`records.HEADER`) and one float64 vector per module (frame.py,
 contact.py, hydraulics.py, reference.py, friction.py), each laid out by its own module. Outputs (forces,
-gaps, ...) are written into an `aux` vector at every evaluation (AUX_* below); the solver uses the gaps of
-the four contacts (radial/axial, left/right) for event latching.
+gaps, ...) are written into an `aux` vector at every evaluation (`records.OUTPUTS`); the solver uses the gaps
+of the four contacts (radial/axial, left/right) for event latching. The linear solves are
+model/linear_solve.py, building the model from the parameters model/build.py.
 
 Speed: the hot path creates no array views and unpacks no tuples of arrays (numba reference-counts each,
 with atomic operations that cost more than the arithmetic); matrices live in rows of one work array W
@@ -35,118 +36,21 @@ with atomic operations that cost more than the arithmetic); matrices live in row
 from __future__ import annotations
 
 import math
-import os
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numba
 import numpy as np
 
-from ..errors import ConfigError
-from ..numerics import single_threaded_blas
-
-
-def _kernel_cache_dirs(package, folder: str) -> list:
-    """Where numba caches the kernels of package/folder: next to the sources, and under NUMBA_CACHE_DIR when
-    that is set (numba's own layout there: <folder>_<sha1 of the source directory>)."""
-    import hashlib
-
-    dirs = [package / folder / "__pycache__"]
-    custom = os.environ.get("NUMBA_CACHE_DIR", "")
-    if custom:
-        source_dir = os.path.abspath(package / folder)
-        dirs.append(Path(os.path.abspath(custom)) / f"{folder}_{hashlib.sha1(source_dir.encode()).hexdigest()}")
-    return dirs
-
-
-def _purge_stale_kernel_cache() -> None:
-    """Drop numba's cached compiled kernel when any model/ or solver/ source changed.
-
-    numba keys a cached function on its own file's timestamp only, but the compiled derivative and step
-    loop contain code from several files (contact, frame, hydraulics, friction, ...): after an edit of one
-    of those, the cached kernel would silently run the old code. So: hash all sources of model/ and
-    solver/ and, when the hash differs from the stamp of a cache directory (each has its own: the default
-    one beside the sources and a NUMBA_CACHE_DIR, e.g. the generic-CPU run of .ci/run), delete the cache
-    files of the modules whose functions call into other files (CROSS_MODULE_KERNELS) there.
-    """
-    import hashlib
-
-    package = Path(__file__).resolve().parent.parent
-    digest = hashlib.sha1()
-    for folder in ("model", "solver"):
-        for source in sorted((package / folder).glob("*.py")):
-            digest.update(source.name.encode())
-            digest.update(source.read_bytes())
-    caches = list(zip(_kernel_cache_dirs(package, "model"), _kernel_cache_dirs(package, "solver")))
-    for model_cache, solver_cache in caches:
-        stamp = model_cache / "kernel-sources.sha1"
-        try:
-            if stamp.is_file() and stamp.read_text() == digest.hexdigest():
-                continue
-            for cache in (model_cache, solver_cache):
-                for entry in cache.glob("*.nb[ic]"):
-                    if entry.name.startswith(CROSS_MODULE_KERNELS):
-                        entry.unlink(missing_ok=True)
-            stamp.parent.mkdir(parents=True, exist_ok=True)
-            tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}")
-            tmp.write_text(digest.hexdigest())
-            os.replace(tmp, stamp)
-        except OSError:      # read-only install: numba then caches elsewhere; nothing we can do here
-            pass
-
-
-CROSS_MODULE_KERNELS = ("system.", "reference.", "problems.", "rkf45.", "flexible_frame.")
-_purge_stale_kernel_cache()
-
-from . import contact as ct  # noqa: E402  (after the cache check: nothing compiled is loaded before it)
-from . import flexible_frame as ff  # noqa: E402
-from . import frame as fr  # noqa: E402
-from . import hydraulics as hy  # noqa: E402
-from . import reference as rf  # noqa: E402
-from ..params import apply_parameter_extensions  # noqa: E402
-from .friction import N_FRICTION_STATES, friction_rhs, friction_vector, initial_friction_state  # noqa: E402
+from . import contact as ct
+from . import flexible_frame as ff
+from . import frame as fr
+from . import hydraulics as hy
+from . import reference as rf
+from .friction import N_FRICTION_STATES, friction_rhs
+from .linear_solve import cholesky_solve, woodbury_solve
+from .records import DRIVE_PRESSURE, FEEDBACK_PISTON, LATCH_AT, OUT, H, X
 
 ACCELERATION_FILTER_TIME = 2e-3     # s, tau_a of the piston-acceleration estimate for friction
-
-# ---- header of P ---------------------------------------------------------------------------------------
-(H_KIND, H_DRIVE, H_GRAVITY, H_NB, H_ACC_FILTER, H_SETTLE, H_N_CONTACTS, H_PIN_NOMINAL, H_FEEDBACK) = range(9)
-FEEDBACK_ENCODER, FEEDBACK_PISTON = 0, 1   # what the valve controller feeds back (rigid: encoder, flexible: piston)
-HEADER_LENGTH = 16
-KIND_MANIPULATOR = 0
-DRIVE_VALVE, DRIVE_PRESSURE = 0, 1
-N_CONTACTS = 4                      # radial left, radial right, axial left, axial right
-CONTACT_NAMES = ("left radial", "right radial", "left axial", "right axial")
-
-# ---- states after the coordinates and their rates (offset 2 n_q) ---------------------------------------
-X_PA, X_PB, X_SPOOL, X_SPOOL_RATE, X_Z, X_H, X_FV, X_VFILT, X_EINT = range(9)
-N_OTHER_STATES = 9
-assert N_FRICTION_STATES == 3 and X_FV - X_Z == 2
-
-# ---- aux outputs -----------------------------------------------------------------------------------------
-(AUX_THETA, AUX_RATE, AUX_XP, AUX_VP, AUX_PA, AUX_PB, AUX_FC, AUX_FF,
- AUX_FLX, AUX_FLY, AUX_FLZ, AUX_TL, AUX_FRX, AUX_FRY, AUX_FRZ, AUX_TR,
- AUX_ELX, AUX_ELY, AUX_ELZ, AUX_ERX, AUX_ERY, AUX_ERZ,
- AUX_GAP0, AUX_GAP1, AUX_GAP2, AUX_GAP3, AUX_RATE0, AUX_RATE1, AUX_RATE2, AUX_RATE3,
- AUX_FNL, AUX_FNR, AUX_SPOOL, AUX_COMMAND, AUX_THETA_REF, AUX_QA, AUX_QB,
- AUX_STRAIN1, AUX_STRAIN2, AUX_TIP, AUX_TIP_RATE, AUX_ACC,
- AUX_TILT_LEFT, AUX_TILT_RIGHT, AUX_TILT_MOMENT_LEFT, AUX_TILT_MOMENT_RIGHT, AUX_OK) = range(47)
-N_AUX = 47
-AUX_GAP = AUX_GAP0
-AUX_GAP_RATE = AUX_RATE0
-AUX_NAMES = ("theta", "theta_rate", "x_p", "v_p", "p_A", "p_B", "F_C", "F_f",
-             "F_left_x", "F_left_y", "F_left_z", "torque_left", "F_right_x", "F_right_y", "F_right_z", "torque_right",
-             "e_left_x", "e_left_y", "e_left_z", "e_right_x", "e_right_y", "e_right_z",
-             "gap_left", "gap_right", "gap_axial_left", "gap_axial_right",
-             "gap_rate_left", "gap_rate_right", "gap_rate_axial_left", "gap_rate_axial_right",
-             "F_n_left", "F_n_right", "spool", "command", "theta_ref", "Q_A", "Q_B",
-             "strain_beam1", "strain_beam2", "tip_deflection", "tip_velocity", "piston_acceleration",
-             "tilt_left", "tilt_right", "tilt_moment_left", "tilt_moment_right", "ok")
-assert len(AUX_NAMES) == N_AUX
-
-# ---- latch vector: per contact the latched onset rate, then the in-contact flags ---------------------------
-LATCH_RATE = 0
-LATCH_FLAG = N_CONTACTS
-N_LATCH = 2 * N_CONTACTS
+assert N_FRICTION_STATES == 3 and X.friction_F_v - X.friction_z == 2
 
 # ---- work arrays: W (n_q + W_EXTRA_ROWS, n_q) rows and the small vector S -------------------------------
 W_EXTRA_ROWS = 15                 # rows after the n_q x n_q mass matrix
@@ -157,13 +61,6 @@ ROW_Z = 12                        # 3 scratch rows of the Woodbury solve
 S_CACHE = 0                       # body cache (frame.CACHE_LENGTH)
 S_FAB = 16                        # cylinder point-mass forces on A and B (6)
 S_LENGTH = 32
-
-
-def state_names(n_body: int, body_names: tuple[str, ...]) -> list[str]:
-    coords = list(body_names) + ["support_x", "support_y", "support_z"]
-    return (coords + [f"{c}_rate" for c in coords] +
-            ["p_A", "p_B", "spool", "spool_rate", "friction_z", "friction_h", "friction_F_v",
-             "piston_velocity_filter", "controller_integral"])
 
 
 def make_workspace(n_q: int) -> tuple[np.ndarray, np.ndarray]:
@@ -188,147 +85,6 @@ def interpolate_input(t, tin, values):
     w = (t - tin[i]) / (tin[i + 1] - tin[i])
     return values[i] + w * (values[i + 1] - values[i])
 
-
-@numba.njit(cache=True, error_model="numpy")
-def cholesky_solve(W, n, row):
-    """Solve M x = b in place for symmetric positive definite M = W[:n, :n] (lower triangle used, destroyed)
-    and b = W[row, :n] (overwritten by x). The reciprocals of the diagonal are kept on the diagonal."""
-    if not cholesky_factor(W, n):
-        return False
-    cholesky_apply(W, n, row)
-    return True
-
-
-@numba.njit(cache=True, error_model="numpy")
-def cholesky_factor(W, n):
-    """L L^T of W[:n, :n] in place (lower triangle, reciprocal diagonal); False if not positive definite."""
-    for j in range(n):
-        s = W[j, j]
-        for k in range(j):
-            s -= W[j, k] * W[j, k]
-        if not s > 0.0:
-            return False
-        inv = 1.0 / math.sqrt(s)
-        W[j, j] = inv
-        for i in range(j + 1, n):
-            s = W[i, j]
-            for k in range(j):
-                s -= W[i, k] * W[j, k]
-            W[i, j] = s * inv
-    return True
-
-
-@numba.njit(cache=True, error_model="numpy")
-def cholesky_apply(W, n, row):
-    """W[row, :n] <- M^-1 W[row, :n] with the factor of `cholesky_factor`."""
-    for i in range(n):
-        s = W[row, i]
-        for k in range(i):
-            s -= W[i, k] * W[row, k]
-        W[row, i] = s * W[i, i]
-    for i in range(n - 1, -1, -1):
-        s = W[row, i]
-        for k in range(i + 1, n):
-            s -= W[k, i] * W[row, k]
-        W[row, i] = s * W[i, i]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rigid_block_apply(W, row, inv_m, inv_s, sa, sb):
-    """W[row, :4] <- A^-1 W[row, :4] for the flexible body's rigid block (see woodbury_solve)."""
-    x = W[row, 0]
-    y = W[row, 1]
-    t = (W[row, 3] - (sa * x + sb * y) * inv_m) * inv_s
-    W[row, 0] = (x - sa * t) * inv_m
-    W[row, 1] = (y - sb * t) * inv_m
-    W[row, 2] = W[row, 2] * inv_m
-    W[row, 3] = t
-
-
-@numba.njit(cache=True, error_model="numpy")
-def woodbury_solve(W, nb, nr, row, rj, rz, c1, c2, e0, e1, e2):
-    """Solve (M0 + J^T C J) x = b in place, b = W[row, :nb].
-
-    M0 = blockdiag(W[:nr, :nr], identity) (the flexible body: rigid block (nr = 4, fixed pattern, solved in
-    closed form) and mass-normalised modes),
-    J = W[rj:rj + 3, :nb] (Jacobian of B), C = c1 I + c2 e e^T (cylinder point masses and support, eliminated).
-    Woodbury: x = z - Z (I + C J Z)^-1 C J z with z = M0^-1 b, Z = M0^-1 J^T; rows rz..rz + 2 are scratch.
-    """
-    # the rigid block [[m, 0, 0, a], [0, m, 0, b], [0, 0, m, 0], [a, b, 0, J]] (flexible_frame.py) in closed form
-    inv_m = 1.0 / W[0, 0]
-    sa = W[0, 3]
-    sb = W[1, 3]
-    schur = W[3, 3] - (sa * sa + sb * sb) * inv_m
-    if not (W[0, 0] > 0.0 and schur > 0.0):
-        return False
-    inv_s = 1.0 / schur
-    rigid_block_apply(W, row, inv_m, inv_s, sa, sb)
-    if c1 == 0.0 and c2 == 0.0:
-        return True
-    for k in range(3):
-        for j in range(nr):
-            W[rz + k, j] = W[rj + k, j]
-        rigid_block_apply(W, rz + k, inv_m, inv_s, sa, sb)
-    # A = J Z (3 x 3, symmetric) and v = J z
-    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
-    v0 = v1 = v2 = 0.0
-    for j in range(nr):
-        j0, j1, j2 = W[rj, j], W[rj + 1, j], W[rj + 2, j]
-        z0, z1, z2 = W[rz, j], W[rz + 1, j], W[rz + 2, j]
-        a00 += j0 * z0
-        a01 += j0 * z1
-        a02 += j0 * z2
-        a11 += j1 * z1
-        a12 += j1 * z2
-        a22 += j2 * z2
-        x = W[row, j]
-        v0 += j0 * x
-        v1 += j1 * x
-        v2 += j2 * x
-    for j in range(nr, nb):
-        j0, j1, j2 = W[rj, j], W[rj + 1, j], W[rj + 2, j]
-        a00 += j0 * j0
-        a01 += j0 * j1
-        a02 += j0 * j2
-        a11 += j1 * j1
-        a12 += j1 * j2
-        a22 += j2 * j2
-        x = W[row, j]
-        v0 += j0 * x
-        v1 += j1 * x
-        v2 += j2 * x
-    # B = I + C A, r = C v, with C = c1 I + c2 e e^T
-    ea0 = e0 * a00 + e1 * a01 + e2 * a02
-    ea1 = e0 * a01 + e1 * a11 + e2 * a12
-    ea2 = e0 * a02 + e1 * a12 + e2 * a22
-    b00 = 1.0 + c1 * a00 + c2 * e0 * ea0
-    b01 = c1 * a01 + c2 * e0 * ea1
-    b02 = c1 * a02 + c2 * e0 * ea2
-    b10 = c1 * a01 + c2 * e1 * ea0
-    b11 = 1.0 + c1 * a11 + c2 * e1 * ea1
-    b12 = c1 * a12 + c2 * e1 * ea2
-    b20 = c1 * a02 + c2 * e2 * ea0
-    b21 = c1 * a12 + c2 * e2 * ea1
-    b22 = 1.0 + c1 * a22 + c2 * e2 * ea2
-    ev = e0 * v0 + e1 * v1 + e2 * v2
-    r0 = c1 * v0 + c2 * e0 * ev
-    r1 = c1 * v1 + c2 * e1 * ev
-    r2 = c1 * v2 + c2 * e2 * ev
-    m00 = b11 * b22 - b12 * b21
-    m01 = b02 * b21 - b01 * b22
-    m02 = b01 * b12 - b02 * b11
-    det = b00 * m00 + b10 * m01 + b20 * m02
-    if not abs(det) > 1e-300:
-        return False
-    inv = 1.0 / det
-    w0 = (m00 * r0 + m01 * r1 + m02 * r2) * inv
-    w1 = ((b12 * b20 - b10 * b22) * r0 + (b00 * b22 - b02 * b20) * r1 + (b02 * b10 - b00 * b12) * r2) * inv
-    w2 = ((b10 * b21 - b11 * b20) * r0 + (b01 * b20 - b00 * b21) * r1 + (b00 * b11 - b01 * b10) * r2) * inv
-    for j in range(nr):
-        W[row, j] -= W[rz, j] * w0 + W[rz + 1, j] * w1 + W[rz + 2, j] * w2
-    for j in range(nr, nb):
-        W[row, j] -= W[rj, j] * w0 + W[rj + 1, j] * w1 + W[rj + 2, j] * w2
-    return True
 
 
 # ---- structural body dispatch (rigid: frame.py, flexible: flexible_frame.py) ----------------------------
@@ -421,7 +177,7 @@ def piston_feedback_angle(theta_ref, rate_ref, x_p, v_p, P, bv, hv):
     clearance no longer shows in the piston position.
     """
     length, lever = nominal_pin_length(theta_ref, bv, hv)
-    x_ref = length - P[H_PIN_NOMINAL]
+    x_ref = length - P[H.pin_nominal]
     return theta_ref + (x_p - x_ref) / lever, v_p / lever
 
 
@@ -437,13 +193,13 @@ def support_point(y, nb, nq, hv):
 @numba.njit(cache=True, error_model="numpy")
 def system_rhs(t, y, D, row, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, aux, W, S):
     """D[row, :] = f(t, y); outputs into aux. Returns False if the mass matrix is not positive definite."""
-    nb = int(P[H_NB])
+    nb = int(P[H.n_body])
     nq = nb + 3
     rq = nq + ROW_Q
     rjp = nq + ROW_JP
     rjb = nq + ROW_JB
     rg = nq + ROW_G
-    gravity = P[H_GRAVITY]
+    gravity = P[H.gravity]
     o = 2 * nq
 
     for i in range(nq):
@@ -466,13 +222,13 @@ def system_rhs(t, y, D, row, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, au
         ex = -r0
         ey = -r1
         k = side
-        fx, fy, tq, delta, vn, fn = ct.radial_joint(ex, ey, v0, v1, omega, latch[LATCH_RATE + k],
-                                                    latch[LATCH_FLAG + k] != 0.0, jp)
+        fx, fy, tq, delta, vn, fn = ct.radial_joint(ex, ey, v0, v1, omega, latch[LATCH_AT.rate + k],
+                                                    latch[LATCH_AT.flag + k] != 0.0, jp)
         sign = 1.0 if side == 0 else -1.0
         s_ax = r2 - sign * b
         ka = 2 + side
-        fz, ta, delta_a, rate_a = ct.axial_joint(sign, s_ax, v2, omega, latch[LATCH_RATE + ka],
-                                                 latch[LATCH_FLAG + ka] != 0.0, jp)
+        fz, ta, delta_a, rate_a = ct.axial_joint(sign, s_ax, v2, omega, latch[LATCH_AT.rate + ka],
+                                                 latch[LATCH_AT.flag + ka] != 0.0, jp)
         torque = tq + ta + ct.viscous_joint_torque(omega, jp)
         if flexible:
             ff.flex_apply_hub_load(y, bv, S, side, hx, hy_, fx, fy, fz, torque, W, rq)
@@ -481,26 +237,26 @@ def system_rhs(t, y, D, row, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, au
                 W[rq, j] += W[rjp, j] * fx + W[rjp + 1, j] * fy + W[rjp + 2, j] * fz + W[rrot, j] * torque
         force_x += fx
         force_y += fy
-        base = AUX_FLX if side == 0 else AUX_FRX
+        base = OUT.joint_left if side == 0 else OUT.joint_right
         aux[base] = fx
         aux[base + 1] = fy
         aux[base + 2] = fz
         aux[base + 3] = torque
-        ebase = AUX_ELX if side == 0 else AUX_ERX
+        ebase = OUT.eccentricity_left if side == 0 else OUT.eccentricity_right
         aux[ebase] = ex
         aux[ebase + 1] = ey
         aux[ebase + 2] = s_ax
-        aux[AUX_GAP + k] = delta
-        aux[AUX_GAP_RATE + k] = vn
-        aux[AUX_GAP + ka] = delta_a
-        aux[AUX_GAP_RATE + ka] = rate_a
-        aux[AUX_FNL + side] = fn
+        aux[OUT.gap + k] = delta
+        aux[OUT.gap_rate + k] = vn
+        aux[OUT.gap + ka] = delta_a
+        aux[OUT.gap_rate + ka] = rate_a
+        aux[OUT.normal_force + side] = fn
         if flexible:     # the bearing's tilting moment (joints.tilt_model); the rigid frame's bearings take none
             tilt, moment = ff.flex_tilt_spring(y, bv, side, W, rq)
         else:
             tilt, moment = math.sqrt(y[fr.I_TILT_X] ** 2 + y[fr.I_TILT_Y] ** 2), 0.0
-        aux[AUX_TILT_LEFT + side] = tilt
-        aux[AUX_TILT_MOMENT_LEFT + side] = moment
+        aux[OUT.tilt + side] = tilt
+        aux[OUT.tilt_moment + side] = moment
 
     # ---- cylinder between A (support) and B (beam 1)
     rb0, rb1, rb2, vb0, vb1, vb2, bb0, bb1, bb2 = body_point(y, nq, bv, S, fr.POINT_CYLINDER_B, W, rjb)
@@ -513,15 +269,16 @@ def system_rhs(t, y, D, row, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, au
     x_p = length - hv[hy.PIN_LENGTH]
     v_p = e0 * (vb0 - va0) + e1 * (vb1 - va1) + e2 * (vb2 - va2)
 
-    pressure_driven = P[H_DRIVE] == DRIVE_PRESSURE
+    pressure_driven = P[H.drive] == DRIVE_PRESSURE
     if pressure_driven:
         p_a = interpolate_input(t, tin, pin_a)
         p_b = interpolate_input(t, tin, pin_b)
     else:
-        p_a = y[o + X_PA]
-        p_b = y[o + X_PB]
-    acc = (v_p - y[o + X_VFILT]) / P[H_ACC_FILTER]
-    dz, dh, dfv, f_f = friction_rhs(v_p, acc, x_p, t, p_a, p_b, y[o + X_Z], y[o + X_H], y[o + X_FV], fp)
+        p_a = y[o + X.p_A]
+        p_b = y[o + X.p_B]
+    acc = (v_p - y[o + X.piston_velocity_filter]) / P[H.acceleration_filter]
+    dz, dh, dfv, f_f = friction_rhs(v_p, acc, x_p, t, p_a, p_b, y[o + X.friction_z], y[o + X.friction_h],
+                                    y[o + X.friction_F_v], fp)
     f_c = hy.cylinder_force(p_a, p_b, f_f, hv)
     support_on = hv[hy.SUPPORT_ON] != 0.0
     for j in range(nb):
@@ -619,73 +376,76 @@ def system_rhs(t, y, D, row, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, au
     q_a = 0.0
     q_b = 0.0
     if pressure_driven:
-        D[row, o + X_PA] = 0.0
-        D[row, o + X_PB] = 0.0
-        D[row, o + X_SPOOL] = 0.0
-        D[row, o + X_SPOOL_RATE] = 0.0
-        D[row, o + X_EINT] = 0.0
+        D[row, o + X.p_A] = 0.0
+        D[row, o + X.p_B] = 0.0
+        D[row, o + X.spool] = 0.0
+        D[row, o + X.spool_rate] = 0.0
+        D[row, o + X.controller_integral] = 0.0
         spool = 0.0
     else:
-        if P[H_FEEDBACK] == FEEDBACK_PISTON:
+        if P[H.feedback] == FEEDBACK_PISTON:
             theta_fb, rate_fb = piston_feedback_angle(theta_ref, rate_ref, x_p, v_p, P, bv, hv)
         else:
             theta_fb, rate_fb = theta, omega
-        command = rf.valve_command(theta_fb, rate_fb, y[o + X_EINT], theta_ref, rate_ref, dl_dtheta, p_a, hv, rv)
+        command = rf.valve_command(theta_fb, rate_fb, y[o + X.controller_integral], theta_ref, rate_ref, dl_dtheta,
+                                   p_a, hv, rv)
         if hv[hy.VALVE_DYNAMICS] != 0.0:
-            spool = y[o + X_SPOOL]
-            dxv, dxvd = hy.spool_rates(spool, y[o + X_SPOOL_RATE], command, hv)
+            spool = y[o + X.spool]
+            dxv, dxvd = hy.spool_rates(spool, y[o + X.spool_rate], command, hv)
         else:
             spool = command
             dxv = 0.0
             dxvd = 0.0
         q_a, q_b = hy.valve_flows(spool, p_a, p_b, hv)
         dpa, dpb = hy.pressure_rates(p_a, p_b, x_p, v_p, q_a, q_b, hv)
-        D[row, o + X_PA] = dpa
-        D[row, o + X_PB] = dpb
-        D[row, o + X_SPOOL] = dxv
-        D[row, o + X_SPOOL_RATE] = dxvd
-        D[row, o + X_EINT] = theta_fb - theta_ref
-    D[row, o + X_Z] = dz
-    D[row, o + X_H] = dh
-    D[row, o + X_FV] = dfv
-    D[row, o + X_VFILT] = acc
+        D[row, o + X.p_A] = dpa
+        D[row, o + X.p_B] = dpb
+        D[row, o + X.spool] = dxv
+        D[row, o + X.spool_rate] = dxvd
+        D[row, o + X.controller_integral] = theta_fb - theta_ref
+    D[row, o + X.friction_z] = dz
+    D[row, o + X.friction_h] = dh
+    D[row, o + X.friction_F_v] = dfv
+    D[row, o + X.piston_velocity_filter] = acc
 
     s1, s2, tip, tip_rate = elastic_outputs(y, nq, bv)
     if flexible:
-        d1, d2, dt = ff.flex_output_correction(bv, S, aux[AUX_FLX], aux[AUX_FLY], aux[AUX_FLZ], aux[AUX_FRX],
-                                               aux[AUX_FRY], aux[AUX_FRZ], f_c * e0, f_c * e1, f_c * e2)
+        left = OUT.joint_left
+        right = OUT.joint_right
+        d1, d2, dt = ff.flex_output_correction(bv, S, aux[left], aux[left + 1], aux[left + 2], aux[right],
+                                               aux[right + 1], aux[right + 2], f_c * e0, f_c * e1, f_c * e2)
         s1 += d1
         s2 += d2
         tip += dt
-    aux[AUX_THETA] = theta
-    aux[AUX_RATE] = omega
-    aux[AUX_XP] = x_p
-    aux[AUX_VP] = v_p
-    aux[AUX_PA] = p_a
-    aux[AUX_PB] = p_b
-    aux[AUX_FC] = f_c
-    aux[AUX_FF] = f_f
-    aux[AUX_SPOOL] = spool
-    aux[AUX_COMMAND] = command
-    aux[AUX_THETA_REF] = theta_ref
-    aux[AUX_QA] = q_a
-    aux[AUX_QB] = q_b
-    aux[AUX_STRAIN1] = s1
-    aux[AUX_STRAIN2] = s2
-    aux[AUX_TIP] = tip
-    aux[AUX_TIP_RATE] = tip_rate
-    aux[AUX_ACC] = acc
-    aux[AUX_OK] = 1.0 if ok else 0.0
+    aux[OUT.theta] = theta
+    aux[OUT.theta_rate] = omega
+    aux[OUT.x_p] = x_p
+    aux[OUT.v_p] = v_p
+    aux[OUT.p_A] = p_a
+    aux[OUT.p_B] = p_b
+    aux[OUT.F_C] = f_c
+    aux[OUT.F_f] = f_f
+    aux[OUT.spool] = spool
+    aux[OUT.command] = command
+    aux[OUT.theta_ref] = theta_ref
+    aux[OUT.Q_A] = q_a
+    aux[OUT.Q_B] = q_b
+    aux[OUT.strain_beam1] = s1
+    aux[OUT.strain_beam2] = s2
+    aux[OUT.tip_deflection] = tip
+    aux[OUT.tip_velocity] = tip_rate
+    aux[OUT.piston_acceleration] = acc
+    aux[OUT.ok] = 1.0 if ok else 0.0
     return ok
 
 
 @numba.njit(cache=True, error_model="numpy")
 def system_energy(t, y, P, bv, jp, hv, tin, pin_a, pin_b, W, S, out):
     """Energy terms into out: kinetic, gravity, joint elastic, support spring, oil (chambers), frame elastic [J]."""
-    nb = int(P[H_NB])
+    nb = int(P[H.n_body])
     nq = nb + 3
     rjp = nq + ROW_JP
-    gravity = P[H_GRAVITY]
+    gravity = P[H.gravity]
     o = 2 * nq
     structure = 0.0
     if bv[fr.BODY_KIND] == fr.BODY_FLEXIBLE:
@@ -716,12 +476,12 @@ def system_energy(t, y, P, bv, jp, hv, tin, pin_a, pin_b, W, S, out):
     d0, d1, d2 = rb0 - ra0, rb1 - ra1, rb2 - ra2
     x_p = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - hv[hy.PIN_LENGTH]
     v_a, v_bb = hy.chamber_volumes(x_p, hv)
-    if P[H_DRIVE] == DRIVE_PRESSURE:
+    if P[H.drive] == DRIVE_PRESSURE:
         p_a = interpolate_input(t, tin, pin_a)
         p_b = interpolate_input(t, tin, pin_b)
     else:
-        p_a = y[o + X_PA]
-        p_b = y[o + X_PB]
+        p_a = y[o + X.p_A]
+        p_b = y[o + X.p_B]
     oil = hy.chamber_energy(p_a, v_a, hv[hy.BULK]) + hy.chamber_energy(p_b, v_bb, hv[hy.BULK])
     out[0] = kinetic
     out[1] = potential
@@ -734,11 +494,11 @@ def system_energy(t, y, P, bv, jp, hv, tin, pin_a, pin_b, W, S, out):
 @numba.njit(cache=True, error_model="numpy")
 def gravity_moment_and_lever(y, P, bv, hv, W, S):
     """(generalised gravity force on the hub rotation, d l / d theta, e, l) at rest: for the holding force."""
-    nb = int(P[H_NB])
+    nb = int(P[H.n_body])
     nq = nb + 3
     rq = nq + ROW_Q
     rjb = nq + ROW_JB
-    gravity = P[H_GRAVITY]
+    gravity = P[H.gravity]
     for i in range(nq):
         W[rq, i] = 0.0
     body_setup(y, nq, bv, S, gravity, W, rq)
@@ -755,144 +515,3 @@ def gravity_moment_and_lever(y, P, bv, hv, W, S):
     lever = W[rjb, i_rot] * e0 + W[rjb + 1, i_rot] * e1 + W[rjb + 2, i_rot] * e2
     return q_rot, lever, e0, e1, e2, length
 
-
-# ---- building the model from the rig parameters ------------------------------------------------------------
-
-@dataclass
-class Model:
-    """The packed model: header, module vectors, initial state, tolerances and names (`build_model`)."""
-
-    params: object
-    P: np.ndarray
-    bv: np.ndarray
-    jp: np.ndarray
-    hv: np.ndarray
-    rv: np.ndarray
-    fp: np.ndarray
-    y0: np.ndarray
-    atol: np.ndarray
-    names: list[str]
-    n_body: int
-    pressure_driven: bool
-    holding_force: float
-    pin_length: float
-    info: dict = field(default_factory=dict)
-
-    @property
-    def n_q(self) -> int:
-        return self.n_body + 3
-
-    @property
-    def blocks(self) -> tuple[np.ndarray, ...]:
-        return self.bv, self.jp, self.hv, self.rv, self.fp
-
-    def index(self, name: str) -> int:
-        return self.names.index(name)
-
-
-@single_threaded_blas()      # the model's numbers must not depend on the BLAS threads (numerics.py)
-def build_model(params, initial_pressures: tuple[float, float] | None = None,
-                pressure_driven: bool | None = None, source: str = "parameters") -> Model:
-    """Pack the rig parameters into the compiled model and find the initial state.
-
-    Parameter-kind extensions are folded in first (`apply_parameter_extensions`). Initial state (seed §5.2):
-    hub centres on the journal centres, frame at rest at motion.initial_angle, the support pre-deflected by
-    the holding force, chamber pressures holding the frame (valve mode; `initial_pressures` overrides, and
-    in pressure mode they are the first input samples), friction states after a long dwell.
-    """
-    params = apply_parameter_extensions(params)
-    if pressure_driven is None:
-        pressure_driven = params.motion.drive_mode == "pressure"
-    h = params.hydraulics
-    reduced = None
-    if params.effects.flexible_frame:
-        reduced = ff.reduced_frame(params)
-        bv = ff.flexible_frame_vector(params, reduced)
-        body_names = ff.coordinate_names(reduced.n_modes)
-    else:
-        bv = fr.frame_vector(params)
-        body_names = fr.COORDINATE_NAMES
-    nb = int(bv[fr.N_BODY_COORDINATES])
-    nq = nb + 3
-    jp = ct.joint_vector(params, source)
-    rv = rf.reference_vector(params)
-    fp = friction_vector(params)
-    P = np.zeros(HEADER_LENGTH)
-    P[H_KIND] = KIND_MANIPULATOR
-    P[H_DRIVE] = DRIVE_PRESSURE if pressure_driven else DRIVE_VALVE
-    P[H_GRAVITY] = params.environment.gravity if params.effects.gravity else 0.0
-    P[H_NB] = nb
-    P[H_ACC_FILTER] = ACCELERATION_FILTER_TIME
-    P[H_SETTLE] = params.motion.settle_time
-    P[H_FEEDBACK] = FEEDBACK_PISTON if params.effects.flexible_frame else FEEDBACK_ENCODER
-    P[H_N_CONTACTS] = N_CONTACTS
-
-    names = state_names(nb, body_names)
-    y0 = np.zeros(2 * nq + N_OTHER_STATES)
-    y0[:nb] = (ff.initial_coordinates(params, reduced) if reduced is not None
-               else fr.initial_body_coordinates(params))
-    o = 2 * nq
-    y0[o + X_Z:o + X_Z + 3] = initial_friction_state(fp)
-    W, S = make_workspace(nq)
-    z_b = bv[fr.POINTS + 3 * fr.POINT_CYLINDER_B + 2]
-    support_z = z_b + h.support_axial_offset
-    P[H_PIN_NOMINAL] = nominal_pin_length.py_func(params.motion.initial_angle, bv,
-                                                  hy.hydraulic_vector(params, 1.0, support_z))[0]
-    stiffness = np.asarray(h.support_stiffness, float)
-
-    # holding force: fixed point over the support pre-deflection (it moves A, so the lever, a little)
-    u_a = np.zeros(3)
-    force = 0.0
-    pin_length = 1.0
-    for _ in range(3):
-        hv = hy.hydraulic_vector(params, pin_length, support_z)
-        y0[nb:nq] = u_a
-        q_rot, lever, e0, e1, e2, length = gravity_moment_and_lever(y0, P, bv, hv, W, S)
-        if abs(lever) < 1e-9:
-            raise ConfigError(source, "hydraulics.rod_attachment", "the cylinder has no lever arm about the hub axis")
-        force = -q_rot / lever
-        pin_length = length
-        support_force = force
-        if pressure_driven and initial_pressures is not None:   # the measured pressures load the support
-            support_force = (initial_pressures[0] * h.area_rodless - initial_pressures[1] * h.area_rod_side
-                             + hv[hy.F_OFFSET])
-        if params.effects.support_compliance:
-            u_a = -support_force * np.array([e0, e1, e2]) / stiffness
-    hv = hy.hydraulic_vector(params, pin_length, support_z)
-    y0[nb:nq] = u_a
-    pressure_force = force - hv[hy.F_OFFSET]       # p_A s_A - p_B s_B holding the frame
-    if initial_pressures is None:
-        initial_pressures = hy.holding_pressures(pressure_force, params)
-    y0[o + X_PA], y0[o + X_PB] = initial_pressures
-
-    s = params.solver
-    atol = np.empty_like(y0)
-    atol[:nq] = s.atol_position
-    atol[nq:2 * nq] = s.atol_velocity
-    atol[o:] = s.atol_other
-    atol[o + X_PA] = atol[o + X_PB] = s.atol_pressure
-    atol[o + X_Z] = s.atol_position          # bristle deflection [m]
-    atol[o + X_VFILT] = s.atol_velocity
-    info = {"mass": float(bv[fr.MASS]), "support_deflection": u_a.tolist(),
-            "holding_pressures": tuple(float(v) for v in initial_pressures),
-            "frame": "flexible" if reduced is not None else "rigid"}
-    if reduced is not None:
-        # a modal coordinate's tolerance: the value that moves an attachment point or the tip by atol; the rates'
-        # own (looser) one: the rate of the 21 Hz mode during the axial-stop rattling bounded most rejected steps
-        reach = np.max(np.abs(np.vstack([reduced.point_rows[p] for p in ff.POINT_ORDER])), axis=0)
-        reach = np.maximum(reach, 1e-12)
-        atol[ff.N_RIGID:nb] = s.atol_position / reach
-        atol[nq + ff.N_RIGID:nq + nb] = s.atol_modal_velocity / reach
-        info.update(reduced.info)
-    return Model(params, P, bv, jp, hv, rv, fp, y0, atol, names, nb, bool(pressure_driven), float(force),
-                 float(pin_length), info)
-
-
-def energy_terms(model: Model, t: float, y: np.ndarray, inputs=(np.zeros(0), np.zeros(0), np.zeros(0))) -> np.ndarray:
-    """(kinetic, gravity, joint elastic, support spring, oil, frame elastic) energies [J] of state y (plain
-    call, for checks). The frame's elastic energy holds the gravity part of the geometric stiffness."""
-    out = np.zeros(6)
-    W, S = make_workspace(model.n_q)
-    system_energy(float(t), np.ascontiguousarray(y, dtype=float), model.P, model.bv, model.jp, model.hv,
-                  *inputs, W, S, out)
-    return out

@@ -920,9 +920,9 @@ class SimulatorNode(ManagedNode):
         stats = self.sim.stats() if self.sim is not None else {}
         step = math.nan
         if self.sim is not None:
-            from ..solver.rkf45 import C_H
+            from ..solver.rkf45 import C
 
-            step = float(self.sim.integrator.ctl[C_H])
+            step = float(self.sim.integrator.ctl[C.h])
         run_wall = now - self.run_wall_start if math.isfinite(self.run_wall_start) else math.nan
         values: dict[str, Any] = {
             "state": self.state, "waiting_for": self.wait_reason if self.state == WAITING else "",

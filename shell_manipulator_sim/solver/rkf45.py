@@ -27,8 +27,11 @@ import numba
 import numpy as np
 
 from ..errors import SimulationError
-from ..model import system as sy
+from ..model.kernel_cache import ensure_fresh_kernel_cache
+from ..model.layout import Layout, field
+from ..model.records import CONTACT_KEYS, CONTACT_NAMES, LATCH, N_CONTACTS, OUT, OUTPUTS, H
 from . import problems as pb
+from .problems import ST
 
 
 @dataclass(frozen=True)
@@ -70,19 +73,22 @@ FEHLBERG45 = _fehlberg(propagate_fifth=False)              # Fehlberg 1969: prop
 FEHLBERG45_EXTRAPOLATED = _fehlberg(propagate_fifth=True)  # propagate the 5th-order one
 TABLEAUS = {t.name: t for t in (FEHLBERG45, FEHLBERG45_EXTRAPOLATED)}
 
-# ---- control vector of the compiled loop -----------------------------------------------------------------
-(C_T, C_H, C_OUT_INDEX, C_OUT_DT, C_RTOL, C_HMAX, C_HMIN, C_PEN_LIMIT, C_FLOOR, C_FAIL_T, C_FAIL_INDEX,
- C_INITIALISED, C_ERROR_EXPONENT, C_REJECTED_LAST, C_EVENT_TIME_TOL, C_OUT_T0, C_ERR_PREV, C_PI_BETA,
- C_SOFT_END) = range(19)
-N_CONTROL = 19
+# ---- control vector of the compiled loop (t, step, output clock, tolerances, failure report, controller memory)
+CONTROL = Layout("control", [field(name) for name in (
+    "t", "h", "out_index", "out_dt", "rtol", "hmax", "hmin", "pen_limit", "floor", "fail_t", "fail_index",
+    "initialised", "error_exponent", "rejected_last", "event_time_tol", "out_t0", "err_prev", "pi_beta",
+    "soft_end")])
+C = CONTROL.at
 PI_BETA = 0.08              # 0: the classic controller; 0.04-0.08 damp the step-size oscillation
 
 STATUS_OK, STATUS_BUFFER_FULL, STATUS_NAN, STATUS_UNDERFLOW, STATUS_PENETRATION, STATUS_SINGULAR = range(6)
 
-# latch vector beyond the rates and flags the RHS reads: gaps and gap rates at the current step start
-L_GAP_PREV = sy.N_LATCH
-L_RATE_PREV = sy.N_LATCH + sy.N_CONTACTS
-N_LATCH_TOTAL = sy.N_LATCH + 2 * sy.N_CONTACTS
+# the latch vector: the rates and flags the RHS reads (records.LATCH), then per contact the gap and gap rate at
+# the current step's start
+SOLVER_LATCH = Layout("solver_latch", LATCH.fields + (
+    field("gap_prev", *(f"gap_prev_{c}" for c in CONTACT_KEYS)),
+    field("rate_prev", *(f"rate_prev_{c}" for c in CONTACT_KEYS))))
+L = SOLVER_LATCH.at
 
 # rows of the stage matrix beyond the stages
 SAFETY = 0.9
@@ -137,13 +143,13 @@ def _first_nan(K, ynew, s_count):
 @numba.njit(cache=True, error_model="numpy")
 def _latch_initial(latch, aux, n_contacts, floor):
     for k in range(n_contacts):
-        gap = aux[sy.AUX_GAP + k]
-        rate = aux[sy.AUX_GAP_RATE + k]
+        gap = aux[OUT.gap + k]
+        rate = aux[OUT.gap_rate + k]
         if gap > 0.0:
-            latch[sy.LATCH_FLAG + k] = 1.0
-            latch[sy.LATCH_RATE + k] = max(abs(rate), floor)
-        latch[L_GAP_PREV + k] = gap
-        latch[L_RATE_PREV + k] = rate
+            latch[L.flag + k] = 1.0
+            latch[L.rate + k] = max(abs(rate), floor)
+        latch[L.gap_prev + k] = gap
+        latch[L.rate_prev + k] = rate
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -159,7 +165,7 @@ def _write_sample(n_out, t_o, y, aux, out_t, out_y, out_aux):
 def integrate(t_end, y, f, ytmp, ynew, yout, errv, K, ctl, latch, P, bv, jp, hv, rv, fp, atol,
               tab_a, tab_b, tab_e, tab_c, tin, pin_a, pin_b, out_t, out_y, out_aux, stats, W, S, aux, aux_out,
               limiting):
-    """Advance (t = ctl[C_T], y, f = f(t, y)) to t_end. Returns (status, number of output samples written).
+    """Advance (t = ctl[C.t], y, f = f(t, y)) to t_end. Returns (status, number of output samples written).
 
     K: (stages + 2, n): the stage derivatives, then f at the new point, then scratch for the outputs.
     ytmp, ynew, yout, errv: scratch vectors. All persistent state lives in y, f, ctl, latch and stats.
@@ -170,34 +176,34 @@ def integrate(t_end, y, f, ytmp, ynew, yout, errv, K, ctl, latch, P, bv, jp, hv,
     s_count = tab_c.size
     r_new = s_count
     r_out = s_count + 1
-    n_contacts = int(P[sy.H_N_CONTACTS])
-    rtol = ctl[C_RTOL]
-    hmax = ctl[C_HMAX]
-    hmin = ctl[C_HMIN]
-    floor = ctl[C_FLOOR]
-    exponent = ctl[C_ERROR_EXPONENT]
+    n_contacts = int(P[H.n_contacts])
+    rtol = ctl[C.rtol]
+    hmax = ctl[C.hmax]
+    hmin = ctl[C.hmin]
+    floor = ctl[C.floor]
+    exponent = ctl[C.error_exponent]
     capacity = out_t.size
     n_out = 0
-    t = ctl[C_T]
+    t = ctl[C.t]
 
-    if ctl[C_INITIALISED] == 0.0:
+    if ctl[C.initialised] == 0.0:
         ok = pb.evaluate(t, y, K, 0, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, aux, W, S)
-        stats[pb.ST_EVALS] += 1
+        stats[ST.evaluations] += 1
         if not ok:
-            ctl[C_FAIL_T] = t
-            ctl[C_FAIL_INDEX] = -1
+            ctl[C.fail_t] = t
+            ctl[C.fail_index] = -1
             return STATUS_SINGULAR, n_out
         for i in range(n):
             f[i] = K[0, i]
         _latch_initial(latch, aux, n_contacts, floor)
         for k in range(n_contacts):
-            if latch[sy.LATCH_FLAG + k] != 0.0:
-                stats[pb.ST_ONSET + k] = t
-        ctl[C_INITIALISED] = 1.0
+            if latch[L.flag + k] != 0.0:
+                stats[ST.onset + k] = t
+        ctl[C.initialised] = 1.0
 
     # samples due at the current time (first call, or a buffer that filled up)
     while True:
-        t_o = ctl[C_OUT_T0] + ctl[C_OUT_INDEX] * ctl[C_OUT_DT]
+        t_o = ctl[C.out_t0] + ctl[C.out_index] * ctl[C.out_dt]
         if t_o > t + 1e-12 or t_o > t_end + 1e-12:
             break
         if n_out >= capacity:
@@ -205,20 +211,20 @@ def integrate(t_end, y, f, ytmp, ynew, yout, errv, K, ctl, latch, P, bv, jp, hv,
         pb.evaluate(t, y, K, r_out, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, aux_out, W, S)
         _write_sample(n_out, t_o, y, aux_out, out_t, out_y, out_aux)
         n_out += 1
-        ctl[C_OUT_INDEX] += 1.0
+        ctl[C.out_index] += 1.0
 
-    h = ctl[C_H]
+    h = ctl[C.h]
     while t < t_end:
         # stop when the output buffer cannot take the samples of a full step
-        if n_out + int(hmax / ctl[C_OUT_DT]) + 2 > capacity:
-            ctl[C_T] = t
-            ctl[C_H] = h
+        if n_out + int(hmax / ctl[C.out_dt]) + 2 > capacity:
+            ctl[C.t] = t
+            ctl[C.h] = h
             return STATUS_BUFFER_FULL, n_out
         if h > hmax:
             h = hmax
         last = False
         if t + 1.0001 * h >= t_end:
-            if ctl[C_SOFT_END] != 0.0:
+            if ctl[C.soft_end] != 0.0:
                 break       # a soft end: the step is left for a later call (see Integrator.advance)
             h = t_end - t
             last = True
@@ -234,7 +240,7 @@ def integrate(t_end, y, f, ytmp, ynew, yout, errv, K, ctl, latch, P, bv, jp, hv,
                     for i in range(n):
                         ytmp[i] += coef * K[j, i]
             pb.evaluate(t + tab_c[s] * h, ytmp, K, s, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, aux, W, S)
-        stats[pb.ST_EVALS] += s_count - 1
+        stats[ST.evaluations] += s_count - 1
         # ---- solution and error
         for i in range(n):
             ynew[i] = y[i]
@@ -259,53 +265,53 @@ def integrate(t_end, y, f, ytmp, ynew, yout, errv, K, ctl, latch, P, bv, jp, hv,
         if norm != norm:
             # a nan from too long a step (e.g. a negative volume): retry shorter, fail below min_step
             h *= 0.25
-            stats[pb.ST_REJECTED] += 1
-            ctl[C_REJECTED_LAST] = 1.0
+            stats[ST.rejected] += 1
+            ctl[C.rejected_last] = 1.0
             if h < hmin:
-                ctl[C_FAIL_T] = t
-                ctl[C_FAIL_INDEX] = _first_nan(K, ynew, s_count)
-                ctl[C_T] = t
+                ctl[C.fail_t] = t
+                ctl[C.fail_index] = _first_nan(K, ynew, s_count)
+                ctl[C.t] = t
                 return STATUS_NAN, n_out
             continue
         if norm > 1.0:
             limiting[worst] += 1.0
             factor = SAFETY * norm ** (-exponent)
             h *= factor if factor > FACTOR_MIN else FACTOR_MIN
-            stats[pb.ST_REJECTED] += 1
-            ctl[C_REJECTED_LAST] = 1.0
+            stats[ST.rejected] += 1
+            ctl[C.rejected_last] = 1.0
             if h < hmin:
-                ctl[C_FAIL_T] = t
-                ctl[C_FAIL_INDEX] = worst
-                ctl[C_T] = t
+                ctl[C.fail_t] = t
+                ctl[C.fail_index] = worst
+                ctl[C.t] = t
                 return STATUS_UNDERFLOW, n_out
             continue
         # ---- derivative at the new point (the next step's first stage); outputs into aux
         ok = pb.evaluate(t + h, ynew, K, r_new, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, aux, W, S)
-        stats[pb.ST_EVALS] += 1
+        stats[ST.evaluations] += 1
         if not ok:
-            ctl[C_FAIL_T] = t + h
-            ctl[C_FAIL_INDEX] = -1
-            ctl[C_T] = t
+            ctl[C.fail_t] = t + h
+            ctl[C.fail_index] = -1
+            ctl[C.t] = t
             return STATUS_SINGULAR, n_out
         # ---- event location: resolve contact onsets
         shortest = 1.0
         for k in range(n_contacts):
-            if latch[sy.LATCH_FLAG + k] == 0.0 and aux[sy.AUX_GAP + k] > 0.0:
-                theta = _gap_crossing(latch[L_GAP_PREV + k], h * latch[L_RATE_PREV + k],
-                                      aux[sy.AUX_GAP + k], h * aux[sy.AUX_GAP_RATE + k])
-                if theta < EVENT_FRACTION and theta * h > ctl[C_EVENT_TIME_TOL]:
+            if latch[L.flag + k] == 0.0 and aux[OUT.gap + k] > 0.0:
+                theta = _gap_crossing(latch[L.gap_prev + k], h * latch[L.rate_prev + k],
+                                      aux[OUT.gap + k], h * aux[OUT.gap_rate + k])
+                if theta < EVENT_FRACTION and theta * h > ctl[C.event_time_tol]:
                     if theta < shortest:
                         shortest = theta
         if shortest < 1.0:
             h = max(shortest * h / (1.0 - 0.5 * EVENT_FRACTION), hmin)
-            stats[pb.ST_EVENT_REJECTS] += 1
+            stats[ST.event_rejects] += 1
             continue
         # ---- accept
         t_old = t
         t = t_end if last else t + h
         # outputs in (t_old, t]
         while True:
-            t_o = ctl[C_OUT_T0] + ctl[C_OUT_INDEX] * ctl[C_OUT_DT]
+            t_o = ctl[C.out_t0] + ctl[C.out_index] * ctl[C.out_dt]
             if t_o > t + 1e-12:
                 break
             theta = (t_o - t_old) / h
@@ -315,63 +321,63 @@ def integrate(t_end, y, f, ytmp, ynew, yout, errv, K, ctl, latch, P, bv, jp, hv,
             pb.evaluate(t_o, yout, K, r_out, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, aux_out, W, S)
             _write_sample(n_out, t_o, yout, aux_out, out_t, out_y, out_aux)
             n_out += 1
-            ctl[C_OUT_INDEX] += 1.0
+            ctl[C.out_index] += 1.0
         # latches: new contacts get the gap rate at their onset, ended contacts are released
         changed = False
         for k in range(n_contacts):
-            gap = aux[sy.AUX_GAP + k]
-            if latch[sy.LATCH_FLAG + k] == 0.0 and gap > 0.0:
-                g0 = latch[L_GAP_PREV + k]
-                r0 = latch[L_RATE_PREV + k]
-                theta = _gap_crossing(g0, h * r0, gap, h * aux[sy.AUX_GAP_RATE + k])
-                onset_rate = r0 + theta * (aux[sy.AUX_GAP_RATE + k] - r0)
-                latch[sy.LATCH_RATE + k] = max(abs(onset_rate), floor)
-                latch[sy.LATCH_FLAG + k] = 1.0
-                stats[pb.ST_ONSET + k] = t_old + theta * h
-                stats[pb.ST_IMPACTS + k] += 1
-                stats[pb.ST_EVENTS] += 1
+            gap = aux[OUT.gap + k]
+            if latch[L.flag + k] == 0.0 and gap > 0.0:
+                g0 = latch[L.gap_prev + k]
+                r0 = latch[L.rate_prev + k]
+                theta = _gap_crossing(g0, h * r0, gap, h * aux[OUT.gap_rate + k])
+                onset_rate = r0 + theta * (aux[OUT.gap_rate + k] - r0)
+                latch[L.rate + k] = max(abs(onset_rate), floor)
+                latch[L.flag + k] = 1.0
+                stats[ST.onset + k] = t_old + theta * h
+                stats[ST.impacts + k] += 1
+                stats[ST.events] += 1
                 changed = True
-            elif latch[sy.LATCH_FLAG + k] != 0.0 and gap <= 0.0:
-                latch[sy.LATCH_FLAG + k] = 0.0
-                stats[pb.ST_ONSET + k] = np.nan
+            elif latch[L.flag + k] != 0.0 and gap <= 0.0:
+                latch[L.flag + k] = 0.0
+                stats[ST.onset + k] = np.nan
                 changed = True
         if changed:
             pb.evaluate(t, ynew, K, r_new, P, bv, jp, hv, rv, fp, latch, tin, pin_a, pin_b, aux, W, S)
-            stats[pb.ST_EVALS] += 1
+            stats[ST.evaluations] += 1
         for i in range(n):
             y[i] = ynew[i]
             f[i] = K[r_new, i]
         for k in range(n_contacts):
-            latch[L_GAP_PREV + k] = aux[sy.AUX_GAP + k]
-            latch[L_RATE_PREV + k] = aux[sy.AUX_GAP_RATE + k]
-        stats[pb.ST_STEPS] += 1
-        if h < stats[pb.ST_HMIN]:
-            stats[pb.ST_HMIN] = h
-        if h > stats[pb.ST_HMAX]:
-            stats[pb.ST_HMAX] = h
+            latch[L.gap_prev + k] = aux[OUT.gap + k]
+            latch[L.rate_prev + k] = aux[OUT.gap_rate + k]
+        stats[ST.steps] += 1
+        if h < stats[ST.h_min]:
+            stats[ST.h_min] = h
+        if h > stats[ST.h_max]:
+            stats[ST.h_max] = h
         pb.record_step(t_old, h, aux, P, stats)
         # divergence checks
         for k in range(n_contacts):
-            if aux[sy.AUX_GAP + k] > ctl[C_PEN_LIMIT]:
-                ctl[C_FAIL_T] = t
-                ctl[C_FAIL_INDEX] = k
-                ctl[C_T] = t
+            if aux[OUT.gap + k] > ctl[C.pen_limit]:
+                ctl[C.fail_t] = t
+                ctl[C.fail_index] = k
+                ctl[C.t] = t
                 return STATUS_PENETRATION, n_out
         # ---- next step size: PI control (Gustafsson; Hairer-Wanner II, IV.2), steadier at the stability limit
         if norm > 1e-10:
-            factor = SAFETY * norm ** (-(exponent - 0.75 * ctl[C_PI_BETA])) * ctl[C_ERR_PREV] ** ctl[C_PI_BETA]
+            factor = SAFETY * norm ** (-(exponent - 0.75 * ctl[C.pi_beta])) * ctl[C.err_prev] ** ctl[C.pi_beta]
         else:
             factor = FACTOR_MAX
-        ctl[C_ERR_PREV] = norm if norm > 1e-4 else 1e-4
+        ctl[C.err_prev] = norm if norm > 1e-4 else 1e-4
         if factor > FACTOR_MAX:
             factor = FACTOR_MAX
-        if ctl[C_REJECTED_LAST] != 0.0 and factor > 1.0:
+        if ctl[C.rejected_last] != 0.0 and factor > 1.0:
             factor = 1.0
-        ctl[C_REJECTED_LAST] = 0.0
+        ctl[C.rejected_last] = 0.0
         if not last:
             h *= factor
-    ctl[C_T] = t
-    ctl[C_H] = h
+    ctl[C.t] = t
+    ctl[C.h] = h
     return STATUS_OK, n_out
 
 
@@ -379,7 +385,8 @@ class Integrator:
     """Persistent compiled RKF45 run of one problem: `advance(to_t)` returns the output samples it produced.
 
     `blocks` are the module vectors (bv, jp, hv, rv, fp) of the manipulator model (`problems.unused_blocks()`
-    for other problems); `workspace` the (W, S) of `model.system.make_workspace`.
+    for other problems); `workspace` the (W, S) of `model.system.make_workspace`. The first one in a process checks the numba
+    cache of the cross-module kernels (`model.kernel_cache`) before anything compiled is called.
     """
 
     def __init__(self, P: np.ndarray, y0: np.ndarray, atol: np.ndarray, rtol: float, *, max_step: float,
@@ -387,7 +394,8 @@ class Integrator:
                  workspace, blocks=None, t0: float = 0.0,
                  inputs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
                  penetration_limit: float = np.inf, impact_velocity_floor: float = 1e-3,
-                 tableau: Tableau = FEHLBERG45, n_aux: int = sy.N_AUX, pi_beta: float = PI_BETA):
+                 tableau: Tableau = FEHLBERG45, n_aux: int = OUTPUTS.size, pi_beta: float = PI_BETA):
+        ensure_fresh_kernel_cache()
         self.P = np.ascontiguousarray(P, dtype=float)
         self.blocks = tuple(np.ascontiguousarray(b, dtype=float) for b in (blocks or pb.unused_blocks()))
         self.y = np.array(y0, dtype=float)
@@ -397,21 +405,21 @@ class Integrator:
         self.atol = np.ascontiguousarray(atol, dtype=float)
         self.names = list(state_names)
         self.tableau = tableau
-        self.ctl = np.zeros(N_CONTROL)
-        self.ctl[C_T] = t0
-        self.ctl[C_H] = initial_step
-        self.ctl[C_OUT_DT] = 1.0 / output_rate
-        self.ctl[C_OUT_T0] = t0
-        self.ctl[C_RTOL] = rtol
-        self.ctl[C_HMAX] = max_step
-        self.ctl[C_HMIN] = min_step
-        self.ctl[C_PEN_LIMIT] = penetration_limit
-        self.ctl[C_FLOOR] = impact_velocity_floor
-        self.ctl[C_ERROR_EXPONENT] = 1.0 / (tableau.error_order + 1)
-        self.ctl[C_EVENT_TIME_TOL] = 1e-9
-        self.ctl[C_ERR_PREV] = 1e-4
-        self.ctl[C_PI_BETA] = pi_beta
-        self.latch = np.zeros(N_LATCH_TOTAL)
+        self.ctl = np.zeros(CONTROL.size)
+        self.ctl[C.t] = t0
+        self.ctl[C.h] = initial_step
+        self.ctl[C.out_dt] = 1.0 / output_rate
+        self.ctl[C.out_t0] = t0
+        self.ctl[C.rtol] = rtol
+        self.ctl[C.hmax] = max_step
+        self.ctl[C.hmin] = min_step
+        self.ctl[C.pen_limit] = penetration_limit
+        self.ctl[C.floor] = impact_velocity_floor
+        self.ctl[C.error_exponent] = 1.0 / (tableau.error_order + 1)
+        self.ctl[C.event_time_tol] = 1e-9
+        self.ctl[C.err_prev] = 1e-4
+        self.ctl[C.pi_beta] = pi_beta
+        self.latch = np.zeros(SOLVER_LATCH.size)
         self.stats = pb.new_stats()
         self.limiting = np.zeros(n)
         self.W, self.S = workspace
@@ -428,7 +436,7 @@ class Integrator:
 
     @property
     def t(self) -> float:
-        return float(self.ctl[C_T])
+        return float(self.ctl[C.t])
 
     def limiting_states(self, top: int = 5) -> list[tuple[str, int]]:
         """The states whose error most often rejected a step (name, count), most frequent first."""
@@ -443,13 +451,13 @@ class Integrator:
         calls end: a run advanced softly in any chunks, then to its end, takes exactly the steps of one
         advance to the end (a live run fed in pieces gives the offline numbers). No stage is evaluated at or
         beyond `to_t`, so a measured input needs to reach only `to_t`."""
-        self.ctl[C_SOFT_END] = 1.0 if soft else 0.0
+        self.ctl[C.soft_end] = 1.0 if soft else 0.0
         chunks_t, chunks_y, chunks_aux = [], [], []
-        dt = self.ctl[C_OUT_DT]
+        dt = self.ctl[C.out_dt]
         tab = self.tableau
         while True:
             remaining = max(to_t - self.t, 0.0)
-            capacity = int(min(remaining, 10.0) / dt) + int(self.ctl[C_HMAX] / dt) + 8
+            capacity = int(min(remaining, 10.0) / dt) + int(self.ctl[C.hmax] / dt) + 8
             out_t = np.empty(capacity)
             out_y = np.empty((capacity, self.y.size))
             out_aux = np.empty((capacity, self.n_aux))
@@ -468,21 +476,21 @@ class Integrator:
         return np.concatenate(chunks_t), np.concatenate(chunks_y), np.concatenate(chunks_aux)
 
     def _failure(self, status: int) -> SimulationError:
-        t = float(self.ctl[C_FAIL_T])
-        index = int(self.ctl[C_FAIL_INDEX])
+        t = float(self.ctl[C.fail_t])
+        index = int(self.ctl[C.fail_index])
         name = self.names[index] if 0 <= index < len(self.names) else "?"
         if status == STATUS_NAN:
             return SimulationError(f"t = {t:.6f} s: state {name} became NaN (step below solver.min_step "
-                                   f"{self.ctl[C_HMIN]:g} s)")
+                                   f"{self.ctl[C.hmin]:g} s)")
         if status == STATUS_UNDERFLOW:
             return SimulationError(f"t = {t:.6f} s: step size underflow (below solver.min_step "
-                                   f"{self.ctl[C_HMIN]:g} s); the error is largest in state {name} = "
+                                   f"{self.ctl[C.hmin]:g} s); the error is largest in state {name} = "
                                    f"{self.y[index] if 0 <= index < self.y.size else float('nan'):.6g}")
         if status == STATUS_PENETRATION:
-            contact = sy.CONTACT_NAMES[index] if 0 <= index < len(sy.CONTACT_NAMES) else "?"
-            gap = self.aux[sy.AUX_GAP + index] if 0 <= index < sy.N_CONTACTS else float("nan")
+            contact = CONTACT_NAMES[index] if 0 <= index < len(CONTACT_NAMES) else "?"
+            gap = self.aux[OUT.gap + index] if 0 <= index < N_CONTACTS else float("nan")
             return SimulationError(f"t = {t:.6f} s: {contact} contact penetration {gap:.3g} m exceeds "
-                                   f"solver.penetration_limit {self.ctl[C_PEN_LIMIT]:g} m (diverged)")
+                                   f"solver.penetration_limit {self.ctl[C.pen_limit]:g} m (diverged)")
         if status == STATUS_SINGULAR:
             return SimulationError(f"t = {t:.6f} s: mass matrix not positive definite (check masses and inertias)")
         return SimulationError(f"t = {t:.6f} s: integration failed (status {status})")
