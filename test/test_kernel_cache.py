@@ -54,13 +54,13 @@ def test_purge_removes_only_cross_module_kernels_and_logs_the_directory(tmp_path
     assert kernel_cache.purge_stale_kernel_cache(package) == [model_cache / "system.system_rhs-437.py311.nbi"]
 
 
-def test_importing_the_model_touches_no_cache(tmp_path):
+def test_importing_the_model_touches_no_cache(tmp_path, monkeypatch):
     """A stale stamp and a cross-module kernel file in a NUMBA_CACHE_DIR survive importing the model and the
     solver; the first check (what building a model runs) then clears them and says so on stderr."""
     cache_root = tmp_path / "numba"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache_root))
     model_cache, solver_cache = (kernel_cache.kernel_cache_dirs(PACKAGE, f)[1] for f in ("model", "solver"))
-    model_cache = cache_root / model_cache.name
-    solver_cache = cache_root / solver_cache.name
+    assert model_cache.parent == cache_root
     model_cache.mkdir(parents=True)
     solver_cache.mkdir(parents=True)
     fake = model_cache / "system.system_rhs-1.py311.nbi"

@@ -50,7 +50,7 @@ def run_member(case: EnsembleCase, perturbation) -> dict:
 
 def run_ensemble_members(args, params, pressure_input, duration: float | None, nominal: dict) -> dict:
     """Members 1..N-1 through the case mapper; the spread of every figure of the summary (member 0: `nominal`)."""
-    from ..model import ensemble as en
+    from ..studies import ensemble as en
     from ..parallel import case_mapper
     from ..progress import progress_bar
     from ..typed_config import to_plain

@@ -22,7 +22,7 @@ from .flexible_frame_fe import (TILT_COMPONENTS, FrameFE, TiltSprings, axial_for
                                 curvature_row, cylinder_direction, frame_fe, geometric_stiffness, installed_constraints,
                                 static_with_tilt_springs, supported_static, tilt_springs)
 
-MODE_STEP_LIMIT = 2.0 * math.pi / 4.0   # drop modes with a period below 4 max steps (see the note)
+MODE_STEP_LIMIT = 2.0 * math.pi / 4.0   # drop modes with a period below 4 max steps (see the note of model/flexible_frame.py)
 N_ATTACHMENT = 2                 # static modes for forces at B along frame x and y
 N_BODY_FORCE = 2                 # static modes for uniform body forces along frame x and y
 REFERENCE_COMPONENTS = (0, 1, 2, 5)   # hub 1 held in the Craig-Bampton reduction: ux, uy, uz, rz
@@ -252,7 +252,7 @@ assert POINT_ORDER == fr.POINT_NAMES
 
 def flexible_frame_vector(params, reduced: ReducedFrame | None = None) -> np.ndarray:
     """The body vector of the flexible frame: frame.py's header (kind, coordinates, mass moments, points)
-    followed by the modal data (layout FX_* above)."""
+    followed by the modal data (layout FX_* of model/flexible_frame.py)."""
     red = reduced or reduced_frame(params)
     n = red.n_modes
     mass, first, second = red.mass_properties

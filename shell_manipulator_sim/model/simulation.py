@@ -141,7 +141,7 @@ class Simulator:
     def __init__(self, params, pressure_input: PressureInput | None = None, output_rate: float | None = None,
                  initial_pressures: tuple[float, float] | None = None, tableau=None, perturbation=None):
         self.params = params
-        self.perturbation = perturbation      # model.ensemble.Perturbation: an ensemble member (None: nominal)
+        self.perturbation = perturbation      # model.perturbation.Perturbation: an ensemble member (None: nominal)
         if params.solver.reproducible:
             from ..numerics import reproducibility_problems
 
