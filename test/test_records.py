@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from shell_manipulator_sim.live import run_status
 from shell_manipulator_sim.model import hydraulics as hy
 from shell_manipulator_sim.model import records as rec
 from shell_manipulator_sim.model.layout import Layout, field
@@ -73,6 +74,9 @@ def test_output_names_are_what_the_readers_expose(run):
     assert result.states.shape[1] == len(result.state_names) == 2 * sim.model.n_q + rec.OTHER_STATES.size
     assert sim.model.P.size == rec.HEADER.size and sim.integrator.stats.size == pb.STATS.size
     assert sim.integrator.ctl.size == rkf45.CONTROL.size and sim.integrator.latch.size == rkf45.SOLVER_LATCH.size
+    # the simulator node's status reads the current step from the control record
+    step = run_status.model_values(sim, {"left": 0, "right": 0})["solver_step_s"]
+    assert step == sim.integrator.ctl[rkf45.C.h] and 0.0 < step <= sim.model.params.solver.max_step
 
 
 def test_outputs_land_in_their_named_fields(run):
