@@ -7,7 +7,7 @@
 processes on this machine (one thread each, bound to 127.0.0.1, no dashboard), closed afterwards. Anything
 else: the address of a running scheduler (tcp://host:8786, or a scheduler file path ending in .json).
 
-The mapped functions are the module-level, picklable `model.studies.run_case` and `identify.fit.run_fit`;
+The mapped functions are the module-level, picklable `studies.parameter_studies.run_case` and `identify.fit.run_fit`;
 each task's result is exactly what the serial run computes (same code, same inputs). Workers are separate
 Python processes: they import the package and load the numba kernels from the on-disk cache (cache=True)
 that the first compilation wrote, so only a cold cache compiles in every worker.
