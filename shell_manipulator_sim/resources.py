@@ -1,4 +1,4 @@
-"""Where the package's shared files (msg_configs/, config/, bags/) live: source tree or install prefix."""
+"""Where the package's shared files (msg_configs/, config/, bags/, layouts/, launch/) live: source tree or install prefix."""
 from __future__ import annotations
 
 import os
@@ -44,6 +44,15 @@ def config_dir() -> Path:
 
 def bags_dir() -> Path:
     return share_dir() / "bags"
+
+
+def layouts_dir() -> Path:
+    """The Foxglove layouts (live/view_layout.py writes them)."""
+    return share_dir() / "layouts"
+
+
+def launch_dir() -> Path:
+    return share_dir() / "launch"
 
 
 def shared_data_dir() -> Path:

@@ -1,0 +1,129 @@
+"""live_view: the sim, rig and comparison topics of its namespace served to the Foxglove app over the Foxglove
+WebSocket protocol (foxglove-sdk), each with its ROS 2 schema; the bytes pass untouched (cdr).
+
+    ros2 run shell_manipulator_sim live_view
+    # Foxglove: Open connection -> Foxglove WebSocket -> ws://127.0.0.1:8765; Layouts -> Import from file ->
+    # share/shell_manipulator_sim/layouts/live_comparison.json
+
+Parameters
+    host            address to serve on (default 127.0.0.1: only this machine; another address is logged as a
+                    warning, since the protocol has no authentication)
+    port            TCP port (default 8765; 0: a free port, logged)
+    display_rate    per-topic display rate in Hz of session time (default 50; 0: every message); a topic above
+                    it is thinned on its header stamps, status and statistics pass whole. Settable at run time.
+    channel_names   relative (default: /sim/hub_joint, the names of the shipped layout and of recorded bags,
+                    in any namespace) or resolved (/rig_a/sim/hub_joint)
+    namespaces      which msg_configs namespaces to bridge (default [sim, rig, comparison])
+    poll_period     s between takes of what arrived (default 0.02)
+
+The subscriptions are best effort and relative to the node's namespace (in /rig_a: /rig_a/sim/...): a slow
+view never holds back a reliable publisher's deliveries to the comparison or the recorder, and thinning only
+decides what the view shows (live/view_channels.py). Two rigs side by side: one live_view per namespace, each
+on its own port, each opened with the same layout.
+"""
+from __future__ import annotations
+
+import ipaddress
+import sys
+import time
+from collections.abc import Sequence
+
+from ..live.view_channels import (BRIDGED_NAMESPACES, CHANNEL_NAMES, MESSAGE_ENCODING, SCHEMA_ENCODING, Thinning,
+                                  header_stamp_ns, thinning_interval_ns, view_channels)
+from ..topics import TopicCatalog, load_topics
+from ._common import (ManagedNode, NodeConfigError, declare, positive, required_message_class, run_node,
+                      subscription_qos)
+
+NODE_NAME = "live_view"
+DEFAULT_HOST, DEFAULT_PORT, DEFAULT_DISPLAY_RATE = "127.0.0.1", 8765, 50.0
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+class LiveView(ManagedNode):
+    def __init__(self, context=None, parameter_overrides=None, catalog: TopicCatalog | None = None):
+        super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides or [])
+        import foxglove
+
+        self.catalog = catalog or load_topics()
+        host = str(declare(self, "host", DEFAULT_HOST, "address to serve on (loopback by default)"))
+        port = declare(self, "port", DEFAULT_PORT, "TCP port of the Foxglove WebSocket server (0: any free)")
+        rate = positive(self, "display_rate", declare(self, "display_rate", DEFAULT_DISPLAY_RATE,
+                                                      "per-topic display rate [Hz of session time], 0: all",
+                                                      on_set=self._set_display_rate), allow_zero=True)
+        channel_names = declare(self, "channel_names", "relative", "relative (/sim/...) or resolved names")
+        namespaces = declare(self, "namespaces", list(BRIDGED_NAMESPACES), "msg_configs namespaces to bridge")
+        self.poll_period = positive(self, "poll_period", declare(self, "poll_period", 0.02,
+                                                                 "s between takes of what arrived"))
+        if not 0 <= port <= 65535:
+            raise NodeConfigError(f"parameter port={port}: must be 0..65535")
+        if channel_names not in CHANNEL_NAMES:
+            raise NodeConfigError(f"parameter channel_names={channel_names!r}: use {' or '.join(CHANNEL_NAMES)}")
+        try:
+            self.channels = view_channels(self.catalog, rate, self.get_namespace(), channel_names, namespaces)
+        except ValueError as exc:
+            raise NodeConfigError(f"parameter namespaces={namespaces!r}: {exc}") from None
+        self.thinning = Thinning([c.min_interval_ns for c in self.channels])
+        self.context_fg = foxglove.Context()       # one per node: two views in one process stay apart
+        self.fg_channels = [
+            foxglove.Channel(c.channel_name, message_encoding=MESSAGE_ENCODING, context=self.context_fg,
+                             schema=foxglove.Schema(name=c.spec.msg_type, encoding=SCHEMA_ENCODING,
+                                                    data=c.schema.encode()),
+                             metadata={"ros_topic": self.resolved_name(c.spec.name)})
+            for c in self.channels]
+        for index, view in enumerate(self.channels):
+            cls = required_message_class(view.spec.msg_type, view.spec.name)
+            self.create_raw_input(cls, self.topic_name(view.spec.name),
+                                  subscription_qos(view.spec.qos, "sensor_data"), self._forwarder(index))
+        try:
+            self.server = foxglove.start_server(name=f"shell_manipulator_sim {self.get_fully_qualified_name()}",
+                                                host=host, port=port, context=self.context_fg)
+        except Exception as exc:   # the SDK raises its own error types (address in use, bad host)
+            raise NodeConfigError(f"parameters host={host!r} port={port}: cannot serve: {exc}") from None
+        self.url = f"ws://{host}:{self.server.port}"
+        log = self.get_logger()
+        if not is_loopback(host):
+            log.warning(f"serving on {host}, beyond this machine: the Foxglove WebSocket protocol has no "
+                        f"authentication (default host {DEFAULT_HOST})")
+        log.info(f"Foxglove WebSocket server on {self.url}: {len(self.channels)} channels "
+                 f"({', '.join(namespaces)} of {self.get_namespace()}), display rate "
+                 f"{'all messages' if not rate else f'{rate:g} Hz'}")
+
+    def _forwarder(self, index: int):
+        view, channel = self.channels[index], self.fg_channels[index]
+        admit, log_message, has_sinks = self.thinning.admit, channel.base.log, channel.has_sinks
+        stamp = header_stamp_ns if view.has_header else (lambda _data: time.monotonic_ns())
+
+        def forward(data: bytes) -> None:
+            self.activity += 1
+            if admit(index, stamp(data)) and has_sinks():
+                log_message(data, None, None)
+
+        return forward
+
+    def _set_display_rate(self, value) -> None:
+        rate = positive(self, "display_rate", value, allow_zero=True)
+        self.thinning.reset([thinning_interval_ns(c.spec, rate) for c in self.channels])
+
+    def close(self, interrupted: bool) -> None:
+        self.server.stop()
+        passed, thinned = sum(self.thinning.passed), sum(self.thinning.thinned)
+        self.get_logger().info(f"{self.url}: {passed} messages shown, {thinned} thinned")
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    def factory(context):
+        return LiveView(context=context)
+
+    return run_node(factory, args if args is not None else sys.argv, NODE_NAME, doc=__doc__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
