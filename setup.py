@@ -13,6 +13,7 @@ NODE_EXECUTABLES: dict[str, str] = {
     "comparison": f"{PACKAGE}.nodes.comparison:main",
     "simulator": f"{PACKAGE}.nodes.simulator:main",
     "friction_identification": f"{PACKAGE}.nodes.friction_identification:main",
+    "live_view": f"{PACKAGE}.nodes.live_view:main",
 }
 
 CONSOLE_SCRIPTS = [f"shell-manipulator = {PACKAGE}.cli:main"] + [
@@ -47,6 +48,8 @@ setup(
         *share_tree("msg_configs"),
         *share_tree("config"),
         *share_tree("bags"),
+        *share_tree("layouts"),
+        *share_tree("launch"),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -1,0 +1,236 @@
+"""live_view as the Foxglove app meets it: a plain WebSocket client (websocket-client, subprotocol
+foxglove.sdk.v1) sees every sim, rig and comparison topic advertised with its ROS 2 schema, subscribes, and
+receives exactly the bytes that were published (values and stamps read back); thinning to the display rate on
+stamps; two namespaced rigs, each with its own live_view on its own port, side by side."""
+from __future__ import annotations
+
+import json
+import re
+import struct
+
+import pytest
+import websocket
+
+from shell_manipulator_sim.live.view_channels import message_definition
+from shell_manipulator_sim.topics import load_topics
+
+from node_testing import start_node, wait_for_log
+
+
+
+CATALOG = load_topics()
+SIM_HUB, RIG_HUB = CATALOG.topic("sim", "hub_joint"), CATALOG.topic("rig", "hub_joint")
+ERROR = CATALOG.topic("comparison", "hub_angle_error")
+STATUS = CATALOG.topic("sim", "status")
+BRIDGED = [s for ns in ("sim", "rig", "comparison") for s in CATALOG.topics(ns)]
+URL = re.compile(r"Foxglove WebSocket server on ws://127\.0\.0\.1:(\d+)")
+
+
+class FoxgloveClient:
+    """The client side of the Foxglove WebSocket protocol, as far as a viewer needs it."""
+
+    def __init__(self, port: int, timeout: float = 20.0):
+        self.ws = websocket.create_connection(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
+                                              timeout=timeout)
+        self.channels: dict[str, dict] = {}
+        self.server_info: dict = {}
+        self.by_subscription: dict[int, str] = {}
+        self.received: dict[str, list[bytes]] = {}
+
+    def read(self) -> None:
+        """One frame: JSON ops kept, binary message data filed under its channel's topic."""
+        frame = self.ws.recv()
+        if isinstance(frame, str):
+            op = json.loads(frame)
+            if op["op"] == "serverInfo":
+                self.server_info = op
+            elif op["op"] == "advertise":
+                self.channels.update({c["topic"]: c for c in op["channels"]})
+            return
+        assert frame[0] == 0x01, frame[:1]                  # MessageData: op, subscription id, log time, payload
+        subscription = struct.unpack_from("<I", frame, 1)[0]
+        self.received.setdefault(self.by_subscription[subscription], []).append(bytes(frame[13:]))
+
+    def wait_advertised(self, count: int) -> None:
+        while len(self.channels) < count:
+            self.read()
+
+    def subscribe(self, topics) -> None:
+        subs = []
+        for topic in topics:
+            sid = len(self.by_subscription) + 1
+            self.by_subscription[sid] = topic
+            subs.append({"id": sid, "channelId": self.channels[topic]["id"]})
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+    def read_until(self, predicate, limit: int = 100_000) -> bool:
+        for _ in range(limit):
+            if predicate():
+                return True
+            self.read()
+        return predicate()
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+def start_view(ros, params: dict, namespace: str = ""):
+    extra = ["--ros-args", "-r", f"__ns:={namespace}"] if namespace else []
+    proc = start_node("live_view", {"port": 0, **params}, ros.domain_id, extra=extra)
+    assert wait_for_log(proc, URL.pattern, 60.0), proc.output
+    return proc, int(URL.search(proc.output).group(1))
+
+
+def joint_state(t_ns: int, position: float, frame: str = "hub2"):
+    from sensor_msgs.msg import JointState
+
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    msg.header.frame_id = frame
+    msg.name, msg.position, msg.velocity = ["luffing_hub"], [position], [0.5 * position]
+    return msg
+
+
+def decode(raw: bytes, cls):
+    from rclpy.serialization import deserialize_message
+
+    return deserialize_message(raw, cls)
+
+
+def publish_until_seen(ros, client, pub, topic, make, start_ns) -> int:
+    """Publish warm-up messages (stamps 25 s .. 5 s before start_ns, 50 ms apart: never thinned) until one reaches
+    the client: the subscription is then live in the server, so what follows is not lost to a subscribe still
+    in flight. Returns how many."""
+    sent = 0
+    while not client.received.get(topic):
+        pub.publish(make(start_ns - 25_000_000_000 + sent * 50_000_000, -1.0))
+        sent += 1
+        ros.spin_for(0.05)
+        client.ws.settimeout(0.05)
+        try:
+            client.read()
+        except websocket.WebSocketTimeoutException:
+            pass
+        assert sent < 400, "no warm-up message reached the client"
+    client.ws.settimeout(20.0)
+    return sent
+
+
+def test_client_sees_channels_subscribes_and_receives_the_published_values(ros):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from sensor_msgs.msg import JointState
+
+    node = ros.node("feeder")
+    pubs = {spec.name: node.create_publisher(cls, spec.name, spec.qos.to_rclpy())
+            for spec, cls in ((SIM_HUB, JointState), (RIG_HUB, JointState), (STATUS, DiagnosticArray))}
+    view, port = start_view(ros, {"display_rate": 0.0})
+    client = FoxgloveClient(port)
+    try:
+        client.wait_advertised(len(BRIDGED))
+        assert sorted(client.channels) == sorted(s.name for s in BRIDGED)
+        for spec in BRIDGED:
+            channel = client.channels[spec.name]
+            assert (channel["encoding"], channel["schemaName"], channel["schemaEncoding"]) == \
+                   ("cdr", spec.msg_type, "ros2msg")
+            assert channel["schema"] == message_definition(spec.msg_type)
+        assert ros.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 30.0)
+        client.subscribe([SIM_HUB.name, RIG_HUB.name, STATUS.name])
+        start = 50_000_000_000
+        for spec in (SIM_HUB, RIG_HUB):
+            publish_until_seen(ros, client, pubs[spec.name], spec.name, joint_state, start)
+        warm = {name: len(client.received[name]) for name in (SIM_HUB.name, RIG_HUB.name)}
+        sim = [(start + k * 1_000_000, 0.001 * k) for k in range(200)]
+        rig = [(start + k * 500_000, -0.002 * k) for k in range(400)]
+        status = DiagnosticArray(status=[DiagnosticStatus(name="simulator: run", message="running",
+                                                          values=[KeyValue(key="run", value="1")])])
+        status.header.stamp.sec = 50
+        for i in range(400):
+            if i < len(sim):
+                pubs[SIM_HUB.name].publish(joint_state(*sim[i]))
+            pubs[RIG_HUB.name].publish(joint_state(*rig[i]))
+            if i % 50 == 0:
+                ros.spin_once(0.0)
+        pubs[STATUS.name].publish(status)
+
+        def complete():
+            return (len(client.received.get(SIM_HUB.name, [])) >= warm[SIM_HUB.name] + len(sim)
+                    and len(client.received.get(RIG_HUB.name, [])) >= warm[RIG_HUB.name] + len(rig)
+                    and client.received.get(STATUS.name))
+        assert client.read_until(complete), {k: len(v) for k, v in client.received.items()}
+    finally:
+        client.close()
+        view.close()
+    for name, sent in ((SIM_HUB.name, sim), (RIG_HUB.name, rig)):
+        got = [decode(raw, JointState) for raw in client.received[name][warm[name]:]]
+        assert [(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, m.position[0]) for m in got] == sent
+        assert all(list(m.velocity) == [0.5 * m.position[0]] and list(m.name) == ["luffing_hub"] for m in got)
+    (shown,) = [decode(raw, DiagnosticArray) for raw in client.received[STATUS.name]]
+    assert shown.status[0].values[0].value == "1" and shown.header.stamp.sec == 50
+    assert "messages shown" in view.output and "[ERROR]" not in view.output
+
+
+def test_display_rate_thins_on_stamps(ros):
+    """1 kHz over 1 s of stamps at display_rate 50: exactly the 50 on the 20 ms grid are shown."""
+    from sensor_msgs.msg import JointState
+
+    node = ros.node("feeder")
+    pub = node.create_publisher(JointState, SIM_HUB.name, SIM_HUB.qos.to_rclpy())
+    view, port = start_view(ros, {"display_rate": 50})
+    client = FoxgloveClient(port)
+    try:
+        client.wait_advertised(len(BRIDGED))
+        assert ros.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0)
+        client.subscribe([SIM_HUB.name])
+        start = 50_000_000_000
+        publish_until_seen(ros, client, pub, SIM_HUB.name, joint_state, start)
+        warm = len(client.received[SIM_HUB.name])
+        for k in range(1000):
+            pub.publish(joint_state(start + k * 1_000_000, float(k)))
+            if k % 50 == 0:
+                ros.spin_once(0.0)
+        # a last one well after the run ends it: the client has everything before it once this arrives
+        pub.publish(joint_state(start + 2_000_000_000, 1e6))
+        assert client.read_until(lambda: decode(client.received[SIM_HUB.name][-1], JointState).position[0] == 1e6)
+    finally:
+        client.close()
+        view.close()
+    got = [decode(raw, JointState).position[0] for raw in client.received[SIM_HUB.name][warm:-1]]
+    assert got == [float(20 * k) for k in range(50)]
+
+
+def test_two_rigs_side_by_side_each_with_its_own_view(ros):
+    """/rig_a and /rig_b, each a live_view on its own port with the msg_configs channel names: each client
+    gets its own rig's values only (the one layout fits both)."""
+    from sensor_msgs.msg import JointState
+
+    node = ros.node("feeder")
+    pubs = {ns: node.create_publisher(JointState, f"{ns}{RIG_HUB.name}", RIG_HUB.qos.to_rclpy())
+            for ns in ("/rig_a", "/rig_b")}
+    views = {ns: start_view(ros, {"display_rate": 0.0}, namespace=ns) for ns in pubs}
+    assert views["/rig_a"][1] != views["/rig_b"][1]
+    clients = {ns: FoxgloveClient(port) for ns, (_, port) in views.items()}
+    try:
+        for client in clients.values():
+            client.wait_advertised(len(BRIDGED))
+            client.subscribe([RIG_HUB.name])
+        assert ros.spin_until(lambda: all(p.get_subscription_count() == 1 for p in pubs.values()), 30.0)
+        start = 50_000_000_000
+        for ns, client in clients.items():
+            publish_until_seen(ros, client, pubs[ns], RIG_HUB.name, joint_state, start)
+        warm = {ns: len(c.received[RIG_HUB.name]) for ns, c in clients.items()}
+        sign = {"/rig_a": 1.0, "/rig_b": -1.0}
+        for k in range(100):
+            for ns, pub in pubs.items():
+                pub.publish(joint_state(start + k * 500_000, sign[ns] * k))
+        for ns, client in clients.items():
+            assert client.read_until(lambda c=client, n=ns: len(c.received[RIG_HUB.name]) >= warm[n] + 100)
+    finally:
+        for client in clients.values():
+            client.close()
+        for proc, _ in views.values():
+            proc.close()
+    for ns, client in clients.items():
+        values = [decode(raw, JointState).position[0] for raw in client.received[RIG_HUB.name][warm[ns]:]]
+        assert values == [sign[ns] * k for k in range(100)], ns
+        assert set(client.channels) == {s.name for s in BRIDGED}
+    assert all("[ERROR]" not in proc.output for proc, _ in views.values())
