@@ -144,3 +144,27 @@ def test_layout_series_are_msg_configs_signals_and_cover_sim_against_rig():
     assert all(p["timestampMethod"] == "headerStamp" for p in paths if "xValuePath" not in p)
     diagnostics = {p["config"]["topicToRender"] for p in _panels(layout, []) if "Diagnostics" in p["panelType"]}
     assert diagnostics == {CATALOG.topic("sim", "status").name, CATALOG.topic("comparison", "statistics").name}
+
+
+# ------------------------------------------------------------------------ errors shown from the batches
+def test_error_samples_from_a_batch_are_the_comparisons_own_bytes():
+    """The rows of an _error_batch message, re-encoded, are byte for byte what the comparison publishes on its
+    per-sample topic for the same samples (its encoders, nodes/_common)."""
+    from shell_manipulator_sim.live.view_channels import ErrorSampleEncoder, batch_rows, error_topic_of_batch
+    from shell_manipulator_sim.nodes._common import RawEncoder, SampleBatchEncoder
+
+    t = 1700000000.0 + np.arange(5) * 5e-4                 # wall-clock stamps: the ns rounding matters
+    error, sim = np.linspace(-1e-3, 1e-3, 5), np.linspace(0.1, 0.2, 5)
+    batch = SampleBatchEncoder(("stamp_s", "error", "sim", "rig")).encode(t, error, sim, sim - error)
+    rows = batch_rows(batch)
+    assert rows.shape == (5, 4) and np.array_equal(rows[:, 0], t) and np.array_equal(rows[:, 3], sim - error)
+    assert batch_rows(SampleBatchEncoder(("a", "b", "c", "d")).encode(*[np.zeros(0)] * 4)).shape == (0, 4)
+    batch_spec = CATALOG.topic("comparison", "piston_position_error_batch")
+    spec = error_topic_of_batch(CATALOG, batch_spec)
+    assert spec.name == "/comparison/piston_position_error"
+    assert error_topic_of_batch(CATALOG, CATALOG.topic("rig", "hub_joint")) is None
+    theirs = RawEncoder(spec.msg_type, spec.frame_id, [spec.signals[f"piston_position_{part}"].path
+                                                       for part in ("error", "sim", "rig")])
+    ours = ErrorSampleEncoder(spec)
+    for k, (stamp_s, e, s, r) in zip(np.rint(t * 1e9).astype(np.int64).tolist(), rows.tolist()):
+        assert ours.encode(round(stamp_s * 1e9), e, s, r) == theirs.encode(k, e, s, r)

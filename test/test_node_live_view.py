@@ -198,39 +198,74 @@ def test_display_rate_thins_on_stamps(ros):
     assert got == [float(20 * k) for k in range(50)]
 
 
-def test_two_rigs_side_by_side_each_with_its_own_view(ros):
-    """/rig_a and /rig_b, each a live_view on its own port with the msg_configs channel names: each client
-    gets its own rig's values only (the one layout fits both)."""
-    from sensor_msgs.msg import JointState
+def wrench(t_ns: int, value: float):
+    from geometry_msgs.msg import WrenchStamped
 
-    node = ros.node("feeder")
-    pubs = {ns: node.create_publisher(JointState, f"{ns}{RIG_HUB.name}", RIG_HUB.qos.to_rclpy())
-            for ns in ("/rig_a", "/rig_b")}
-    views = {ns: start_view(ros, {"display_rate": 0.0}, namespace=ns) for ns in pubs}
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    msg.wrench.force.x = value
+    return msg
+
+
+def test_two_rigs_side_by_side_each_with_its_own_view(ros, tmp_path):
+    """/rig_a and /rig_b, each a rig session played into a comparison and a live_view on its own port (the
+    msg_configs channel names: one layout fits both): each client gets its own rig's bytes exactly, and the
+    error samples the view makes from the comparison's batches are the bytes of the comparison's own
+    per-sample topic."""
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+
+    from node_testing import bag_messages, spin_until_exit, spin_until_quiet, write_session
+
+    cylinder = CATALOG.topic("sim", "cylinder_force")      # not compared: the warm-up goes there
+    rigs = {"/rig_a": 3, "/rig_b": 5}
+    bags, procs, views, sinks, warm_pubs = {}, [], {}, {}, {}
+    node = ros.node("observer")
+    for ns, seed in rigs.items():
+        bags[ns] = tmp_path / ns.strip("/")
+        write_session(bags[ns], duration=1.0, rig_rate=1000.0, sim_rate=500.0, seed=seed, lag=0.002 * seed,
+                      signals=["hub_angle", "piston_position"])
+        procs.append(start_node("comparison", {"tolerance": 0.005, "report_path": tmp_path / f"{seed}.json"},
+                                ros.domain_id, extra=["--ros-args", "-r", f"__ns:={ns}"]))
+        views[ns] = start_view(ros, {"display_rate": 0.0}, namespace=ns)
+        sink: list[bytes] = []
+        sinks[ns] = (sink, node.create_subscription(Vector3Stamped, f"{ns}{ERROR.name}", sink.append,
+                                                    ERROR.qos.to_rclpy(), raw=True))
+        warm_pubs[ns] = node.create_publisher(WrenchStamped, f"{ns}{cylinder.name}", cylinder.qos.to_rclpy())
     assert views["/rig_a"][1] != views["/rig_b"][1]
     clients = {ns: FoxgloveClient(port) for ns, (_, port) in views.items()}
+    players = []
     try:
-        for client in clients.values():
+        for ns, client in clients.items():
             client.wait_advertised(len(BRIDGED))
-            client.subscribe([RIG_HUB.name])
-        assert ros.spin_until(lambda: all(p.get_subscription_count() == 1 for p in pubs.values()), 30.0)
-        start = 50_000_000_000
+            client.subscribe([RIG_HUB.name, ERROR.name, cylinder.name])
+            assert ros.spin_until(lambda p=warm_pubs[ns], s=sinks[ns][1]: p.get_subscription_count() >= 1
+                                  and s.get_publisher_count() >= 1, 60.0)
+            publish_until_seen(ros, client, warm_pubs[ns], cylinder.name, wrench, 50_000_000_000)
+        for ns in rigs:
+            players.append(start_node("bag_player", {"bag_path": bags[ns], "wait_for_subscribers": 2},
+                                      ros.domain_id, extra=["--ros-args", "-r", f"__ns:={ns}"]))
+        for player in players:
+            assert spin_until_exit(ros, player, 60.0) == 0, player.output
+        for proc in procs:
+            proc.stop()                                         # the comparisons end: the last pass is out
+            assert proc.returncode == 0, proc.output
+        for sink, _ in sinks.values():
+            assert spin_until_quiet(ros, sink)
+        expected = {ns: [raw for _, raw in bag_messages(bags[ns], RIG_HUB.name)] for ns in rigs}
         for ns, client in clients.items():
-            publish_until_seen(ros, client, pubs[ns], RIG_HUB.name, joint_state, start)
-        warm = {ns: len(c.received[RIG_HUB.name]) for ns, c in clients.items()}
-        sign = {"/rig_a": 1.0, "/rig_b": -1.0}
-        for k in range(100):
-            for ns, pub in pubs.items():
-                pub.publish(joint_state(start + k * 500_000, sign[ns] * k))
-        for ns, client in clients.items():
-            assert client.read_until(lambda c=client, n=ns: len(c.received[RIG_HUB.name]) >= warm[n] + 100)
+            assert client.read_until(lambda c=client, n=ns: len(c.received.get(RIG_HUB.name, [])) >= len(expected[n])
+                                     and len(c.received.get(ERROR.name, [])) >= len(sinks[n][0]))
     finally:
         for client in clients.values():
             client.close()
-        for proc, _ in views.values():
+        for proc in [*procs, *players, *(p for p, _ in views.values())]:
             proc.close()
-    for ns, client in clients.items():
-        values = [decode(raw, JointState).position[0] for raw in client.received[RIG_HUB.name][warm[ns]:]]
-        assert values == [sign[ns] * k for k in range(100)], ns
+    for ns, seed in rigs.items():
+        client = clients[ns]
+        assert client.received[RIG_HUB.name] == expected[ns], ns
+        report = json.loads((tmp_path / f"{seed}.json").read_text())
+        assert len(sinks[ns][0]) == report["signals"]["hub_angle"]["count"] > 700   # 0.8 s after skip_before
+        assert client.received[ERROR.name] == sinks[ns][0], ns
         assert set(client.channels) == {s.name for s in BRIDGED}
-    assert all("[ERROR]" not in proc.output for proc, _ in views.values())
+    assert clients["/rig_a"].received[ERROR.name] != clients["/rig_b"].received[ERROR.name]
+    assert all("[ERROR]" not in proc.output for proc in [*procs, *(p for p, _ in views.values())])

@@ -122,3 +122,50 @@ class Thinning:
             self.last_ns[index] = t_ns
         self.passed[index] += 1
         return True
+
+
+# ------------------------------------------------------------------------ errors shown from the batches
+# The comparison publishes its per-sample /comparison/<signal>_error topics only while someone subscribes to
+# them (2 kHz per signal, about a core on a small machine for six signals), the _error_batch ones (one message
+# per alignment pass, the same numbers) likewise. The view takes the batches and shows the per-sample channels
+# from them: the comparison's load does not change because a view is open.
+def batch_rows(data: bytes):
+    """The (n, 4) rows stamp_s, error, sim, rig of a raw _error_batch message (std_msgs/Float64MultiArray as
+    nodes/comparison.py writes it: layout.dim[0] = ("sample", n, 4n), data row-major, the trailing 4n
+    float64)."""
+    import numpy as np
+
+    label = struct.unpack_from("<I", data, 8)[0]                 # dim count at 4, then the first label
+    offset = 12 + label
+    offset += (-(offset - 4)) % 4                                  # CDR aligns from the encapsulation header
+    rows = struct.unpack_from("<I", data, offset)[0]
+    return np.frombuffer(data, "<f8", rows * 4, len(data) - rows * 32).reshape(rows, 4)
+
+
+class ErrorSampleEncoder:
+    """CDR bytes of the comparison's per-sample error message (geometry_msgs/Vector3Stamped: x = sim - rig,
+    y = sim, z = rig, stamped with the rig stamp, frame_id of msg_configs): a template serialised once, the
+    stamp and the vector (its last 24 bytes) set per sample. Stamps are the batch's float64 seconds rounded
+    to ns, as the comparison rounds them for its own per-sample topic, so the bytes are the same."""
+
+    def __init__(self, spec: TopicSpec):
+        from ..io.bags import default_message, typestore
+
+        if spec.msg_type != "geometry_msgs/msg/Vector3Stamped":
+            raise ValueError(f"{spec.name}: {spec.msg_type}, not the comparison's Vector3Stamped")
+        msg = default_message(spec.msg_type)
+        msg.header.frame_id = spec.frame_id
+        self.template = bytes(typestore().serialize_cdr(msg, spec.msg_type))
+
+    def encode(self, t_ns: int, error: float, sim: float, rig: float) -> bytes:
+        buf = bytearray(self.template)
+        _STAMP.pack_into(buf, 4, *divmod(t_ns, 1_000_000_000))
+        struct.pack_into("<3d", buf, len(buf) - 24, error, sim, rig)
+        return bytes(buf)
+
+
+def error_topic_of_batch(catalog: TopicCatalog, batch: TopicSpec) -> TopicSpec | None:
+    """/comparison/hub_angle_error for /comparison/hub_angle_error_batch (None for any other topic)."""
+    if batch.namespace != "comparison" or not batch.key.endswith("_error_batch"):
+        return None
+    return catalog.topic("comparison", batch.key[:-len("_batch")])

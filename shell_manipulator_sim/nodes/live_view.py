@@ -14,11 +14,15 @@ Parameters
     channel_names   relative (default: /sim/hub_joint, the names of the shipped layout and of recorded bags,
                     in any namespace) or resolved (/rig_a/sim/hub_joint)
     namespaces      which msg_configs namespaces to bridge (default [sim, rig, comparison])
+    errors_from     batch (default): the per-sample /comparison/<signal>_error channels are shown from the
+                    comparison's _error_batch topics (the same numbers and bytes), so an open view does not make
+                    the comparison publish its 2 kHz per-sample topics; sample: subscribe to those topics
     poll_period     s between takes of what arrived (default 0.02)
 
 The subscriptions are best effort and relative to the node's namespace (in /rig_a: /rig_a/sim/...): a slow
 view never holds back a reliable publisher's deliveries to the comparison or the recorder, and thinning only
-decides what the view shows (live/view_channels.py). Two rigs side by side: one live_view per namespace, each
+decides what the view shows (live/view_channels.py); nothing is taken or converted for a channel no client
+subscribes to. Two rigs side by side: one live_view per namespace, each
 on its own port, each opened with the same layout.
 """
 from __future__ import annotations
@@ -28,14 +32,16 @@ import sys
 import time
 from collections.abc import Sequence
 
-from ..live.view_channels import (BRIDGED_NAMESPACES, CHANNEL_NAMES, MESSAGE_ENCODING, SCHEMA_ENCODING, Thinning,
-                                  header_stamp_ns, thinning_interval_ns, view_channels)
+from ..live.view_channels import (BRIDGED_NAMESPACES, CHANNEL_NAMES, MESSAGE_ENCODING, SCHEMA_ENCODING,
+                                  ErrorSampleEncoder, Thinning, batch_rows, error_topic_of_batch, header_stamp_ns,
+                                  thinning_interval_ns, view_channels)
 from ..topics import TopicCatalog, load_topics
 from ._common import (ManagedNode, NodeConfigError, declare, positive, required_message_class, run_node,
                       subscription_qos)
 
 NODE_NAME = "live_view"
 DEFAULT_HOST, DEFAULT_PORT, DEFAULT_DISPLAY_RATE = "127.0.0.1", 8765, 50.0
+ERRORS_FROM = ("batch", "sample")
 
 
 def is_loopback(host: str) -> bool:
@@ -60,10 +66,14 @@ class LiveView(ManagedNode):
                                                       on_set=self._set_display_rate), allow_zero=True)
         channel_names = declare(self, "channel_names", "relative", "relative (/sim/...) or resolved names")
         namespaces = declare(self, "namespaces", list(BRIDGED_NAMESPACES), "msg_configs namespaces to bridge")
+        errors_from = declare(self, "errors_from", "batch", "per-sample error channels from the batch topics "
+                              "(batch) or from the per-sample topics (sample)")
         self.poll_period = positive(self, "poll_period", declare(self, "poll_period", 0.02,
                                                                  "s between takes of what arrived"))
         if not 0 <= port <= 65535:
             raise NodeConfigError(f"parameter port={port}: must be 0..65535")
+        if errors_from not in ERRORS_FROM:
+            raise NodeConfigError(f"parameter errors_from={errors_from!r}: use {' or '.join(ERRORS_FROM)}")
         if channel_names not in CHANNEL_NAMES:
             raise NodeConfigError(f"parameter channel_names={channel_names!r}: use {' or '.join(CHANNEL_NAMES)}")
         try:
@@ -78,10 +88,23 @@ class LiveView(ManagedNode):
                                                     data=c.schema.encode()),
                              metadata={"ros_topic": self.resolved_name(c.spec.name)})
             for c in self.channels]
+        index_of = {c.spec.name: i for i, c in enumerate(self.channels)}
+        # batch: the per-sample error channel of each batch topic, fed from it instead of its own topic
+        derived = {}
+        if errors_from == "batch":
+            for c in self.channels:
+                error = error_topic_of_batch(self.catalog, c.spec)
+                if error is not None and error.name in index_of:
+                    derived[c.spec.name] = index_of[error.name]
+        fed = set(derived.values())
         for index, view in enumerate(self.channels):
+            if index in fed:
+                continue
             cls = required_message_class(view.spec.msg_type, view.spec.name)
+            callback = (self._batch_forwarder(index, derived[view.spec.name]) if view.spec.name in derived
+                        else self._forwarder(index))
             self.create_raw_input(cls, self.topic_name(view.spec.name),
-                                  subscription_qos(view.spec.qos, "sensor_data"), self._forwarder(index))
+                                  subscription_qos(view.spec.qos, "sensor_data"), callback)
         try:
             self.server = foxglove.start_server(name=f"shell_manipulator_sim {self.get_fully_qualified_name()}",
                                                 host=host, port=port, context=self.context_fg)
@@ -103,8 +126,26 @@ class LiveView(ManagedNode):
 
         def forward(data: bytes) -> None:
             self.activity += 1
-            if admit(index, stamp(data)) and has_sinks():
+            if has_sinks() and admit(index, stamp(data)):
                 log_message(data, None, None)
+
+        return forward
+
+    def _batch_forwarder(self, index: int, error_index: int):
+        """A batch topic: the batch to its own channel, its rows as per-sample messages to the error channel."""
+        forward_batch = self._forwarder(index)
+        channel = self.fg_channels[error_index]
+        admit, log_message, has_sinks = self.thinning.admit, channel.base.log, channel.has_sinks
+        encode = ErrorSampleEncoder(self.channels[error_index].spec).encode
+
+        def forward(data: bytes) -> None:
+            forward_batch(data)
+            if not has_sinks():
+                return
+            for stamp_s, error, sim, rig in batch_rows(data).tolist():
+                t_ns = round(stamp_s * 1e9)
+                if admit(error_index, t_ns):
+                    log_message(encode(t_ns, error, sim, rig), None, None)
 
         return forward
 
