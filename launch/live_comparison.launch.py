@@ -4,8 +4,9 @@ of a recorded rig session, all in `namespace` (two rigs side by side: two launch
 
     ros2 launch shell_manipulator_sim live_comparison.launch.py namespace:=rig_a port:=8766 bag:=/path/to/session
 
-The player waits until the simulator, the comparison and the recorder take the pressures; stop with Ctrl-C
-when the simulator logs "ended with its input" (the comparison then writes `report`).
+The simulator waits until the comparison and live_view take its outputs, the player until the simulator, the
+comparison, the recorder and live_view take the pressures; stop with Ctrl-C when the simulator logs "ended
+with its input" (the comparison then writes `report`).
 """
 import os
 
@@ -39,10 +40,10 @@ def generate_launch_description():
 
     return LaunchDescription([
         *[DeclareLaunchArgument(name, default_value=default, description=text) for name, default, text in ARGUMENTS],
-        node("simulator", {"drive_mode": "pressure", "wait_for_subscribers": 1, "wait_for_topics": ["/sim/hub_joint"]}),
+        node("simulator", {"drive_mode": "pressure", "wait_for_subscribers": 2, "wait_for_topics": ["/sim/hub_joint"]}),
         node("comparison", {"report_path": arg["report"]}),
         node("recorder", {"bag_path": arg["record"], "topics": ["rig"]}),
         node("live_view", {"host": arg["host"], "port": arg["port"], "display_rate": arg["display_rate"]}),
-        node("bag_player", {"bag_path": arg["bag"], "wait_for_subscribers": 3,
+        node("bag_player", {"bag_path": arg["bag"], "wait_for_subscribers": 4,
                             "wait_for_topics": ["/rig/pressure_rodless", "/rig/pressure_rod"]}),
     ])

@@ -13,7 +13,7 @@
 
   <node pkg="shell_manipulator_sim" exec="simulator" name="simulator" namespace="$(var namespace)" output="screen">
     <param name="drive_mode" value="pressure"/>
-    <param name="wait_for_subscribers" value="1"/>
+    <param name="wait_for_subscribers" value="2"/>
     <param name="wait_for_topics" value="[/sim/hub_joint]"/>
   </node>
   <node pkg="shell_manipulator_sim" exec="comparison" name="comparison" namespace="$(var namespace)" output="screen">
@@ -30,7 +30,7 @@
   </node>
   <node pkg="shell_manipulator_sim" exec="bag_player" name="bag_player" namespace="$(var namespace)" output="screen">
     <param name="bag_path" value="$(var bag)"/>
-    <param name="wait_for_subscribers" value="3"/>
+    <param name="wait_for_subscribers" value="4"/>
     <param name="wait_for_topics" value="[/rig/pressure_rodless, /rig/pressure_rod]"/>
   </node>
 </launch>

@@ -6,14 +6,12 @@ from __future__ import annotations
 
 import json
 import re
-import struct
 
-import pytest
-import websocket
 
 from shell_manipulator_sim.live.view_channels import message_definition
 from shell_manipulator_sim.topics import load_topics
 
+from foxglove_client import FoxgloveClient
 from node_testing import start_node, wait_for_log
 
 
@@ -24,54 +22,6 @@ ERROR = CATALOG.topic("comparison", "hub_angle_error")
 STATUS = CATALOG.topic("sim", "status")
 BRIDGED = [s for ns in ("sim", "rig", "comparison") for s in CATALOG.topics(ns)]
 URL = re.compile(r"Foxglove WebSocket server on ws://127\.0\.0\.1:(\d+)")
-
-
-class FoxgloveClient:
-    """The client side of the Foxglove WebSocket protocol, as far as a viewer needs it."""
-
-    def __init__(self, port: int, timeout: float = 20.0):
-        self.ws = websocket.create_connection(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
-                                              timeout=timeout)
-        self.channels: dict[str, dict] = {}
-        self.server_info: dict = {}
-        self.by_subscription: dict[int, str] = {}
-        self.received: dict[str, list[bytes]] = {}
-
-    def read(self) -> None:
-        """One frame: JSON ops kept, binary message data filed under its channel's topic."""
-        frame = self.ws.recv()
-        if isinstance(frame, str):
-            op = json.loads(frame)
-            if op["op"] == "serverInfo":
-                self.server_info = op
-            elif op["op"] == "advertise":
-                self.channels.update({c["topic"]: c for c in op["channels"]})
-            return
-        assert frame[0] == 0x01, frame[:1]                  # MessageData: op, subscription id, log time, payload
-        subscription = struct.unpack_from("<I", frame, 1)[0]
-        self.received.setdefault(self.by_subscription[subscription], []).append(bytes(frame[13:]))
-
-    def wait_advertised(self, count: int) -> None:
-        while len(self.channels) < count:
-            self.read()
-
-    def subscribe(self, topics) -> None:
-        subs = []
-        for topic in topics:
-            sid = len(self.by_subscription) + 1
-            self.by_subscription[sid] = topic
-            subs.append({"id": sid, "channelId": self.channels[topic]["id"]})
-        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-
-    def read_until(self, predicate, limit: int = 100_000) -> bool:
-        for _ in range(limit):
-            if predicate():
-                return True
-            self.read()
-        return predicate()
-
-    def close(self) -> None:
-        self.ws.close()
 
 
 def start_view(ros, params: dict, namespace: str = ""):
@@ -102,17 +52,11 @@ def publish_until_seen(ros, client, pub, topic, make, start_ns) -> int:
     the client: the subscription is then live in the server, so what follows is not lost to a subscribe still
     in flight. Returns how many."""
     sent = 0
-    while not client.received.get(topic):
+    while not client.count(topic):
         pub.publish(make(start_ns - 25_000_000_000 + sent * 50_000_000, -1.0))
         sent += 1
         ros.spin_for(0.05)
-        client.ws.settimeout(0.05)
-        try:
-            client.read()
-        except websocket.WebSocketTimeoutException:
-            pass
         assert sent < 400, "no warm-up message reached the client"
-    client.ws.settimeout(20.0)
     return sent
 
 
@@ -126,7 +70,7 @@ def test_client_sees_channels_subscribes_and_receives_the_published_values(ros):
     view, port = start_view(ros, {"display_rate": 0.0})
     client = FoxgloveClient(port)
     try:
-        client.wait_advertised(len(BRIDGED))
+        assert client.wait_advertised(len(BRIDGED))
         assert sorted(client.channels) == sorted(s.name for s in BRIDGED)
         for spec in BRIDGED:
             channel = client.channels[spec.name]
@@ -138,7 +82,7 @@ def test_client_sees_channels_subscribes_and_receives_the_published_values(ros):
         start = 50_000_000_000
         for spec in (SIM_HUB, RIG_HUB):
             publish_until_seen(ros, client, pubs[spec.name], spec.name, joint_state, start)
-        warm = {name: len(client.received[name]) for name in (SIM_HUB.name, RIG_HUB.name)}
+        warm = {name: client.count(name) for name in (SIM_HUB.name, RIG_HUB.name)}
         sim = [(start + k * 1_000_000, 0.001 * k) for k in range(200)]
         rig = [(start + k * 500_000, -0.002 * k) for k in range(400)]
         status = DiagnosticArray(status=[DiagnosticStatus(name="simulator: run", message="running",
@@ -153,10 +97,9 @@ def test_client_sees_channels_subscribes_and_receives_the_published_values(ros):
         pubs[STATUS.name].publish(status)
 
         def complete():
-            return (len(client.received.get(SIM_HUB.name, [])) >= warm[SIM_HUB.name] + len(sim)
-                    and len(client.received.get(RIG_HUB.name, [])) >= warm[RIG_HUB.name] + len(rig)
-                    and client.received.get(STATUS.name))
-        assert client.read_until(complete), {k: len(v) for k, v in client.received.items()}
+            return (client.count(SIM_HUB.name) >= warm[SIM_HUB.name] + len(sim)
+                    and client.count(RIG_HUB.name) >= warm[RIG_HUB.name] + len(rig) and client.count(STATUS.name))
+        assert client.wait(complete), {k: len(v) for k, v in client.received.items()}
     finally:
         client.close()
         view.close()
@@ -178,19 +121,19 @@ def test_display_rate_thins_on_stamps(ros):
     view, port = start_view(ros, {"display_rate": 50})
     client = FoxgloveClient(port)
     try:
-        client.wait_advertised(len(BRIDGED))
+        assert client.wait_advertised(len(BRIDGED))
         assert ros.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0)
         client.subscribe([SIM_HUB.name])
         start = 50_000_000_000
         publish_until_seen(ros, client, pub, SIM_HUB.name, joint_state, start)
-        warm = len(client.received[SIM_HUB.name])
+        warm = client.count(SIM_HUB.name)
         for k in range(1000):
             pub.publish(joint_state(start + k * 1_000_000, float(k)))
             if k % 50 == 0:
                 ros.spin_once(0.0)
         # a last one well after the run ends it: the client has everything before it once this arrives
         pub.publish(joint_state(start + 2_000_000_000, 1e6))
-        assert client.read_until(lambda: decode(client.received[SIM_HUB.name][-1], JointState).position[0] == 1e6)
+        assert client.wait(lambda: decode(client.messages(SIM_HUB.name)[-1], JointState).position[0] == 1e6)
     finally:
         client.close()
         view.close()
@@ -236,7 +179,7 @@ def test_two_rigs_side_by_side_each_with_its_own_view(ros, tmp_path):
     players = []
     try:
         for ns, client in clients.items():
-            client.wait_advertised(len(BRIDGED))
+            assert client.wait_advertised(len(BRIDGED))
             client.subscribe([RIG_HUB.name, ERROR.name, cylinder.name])
             assert ros.spin_until(lambda p=warm_pubs[ns], s=sinks[ns][1]: p.get_subscription_count() >= 1
                                   and s.get_publisher_count() >= 1, 60.0)
@@ -253,8 +196,8 @@ def test_two_rigs_side_by_side_each_with_its_own_view(ros, tmp_path):
             assert spin_until_quiet(ros, sink)
         expected = {ns: [raw for _, raw in bag_messages(bags[ns], RIG_HUB.name)] for ns in rigs}
         for ns, client in clients.items():
-            assert client.read_until(lambda c=client, n=ns: len(c.received.get(RIG_HUB.name, [])) >= len(expected[n])
-                                     and len(c.received.get(ERROR.name, [])) >= len(sinks[n][0]))
+            assert client.wait(lambda c=client, n=ns: c.count(RIG_HUB.name) >= len(expected[n])
+                               and c.count(ERROR.name) >= len(sinks[n][0]))
     finally:
         for client in clients.values():
             client.close()

@@ -53,6 +53,19 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+class SubscriptionLog:
+    """The server's client events in the log (foxglove.websocket.ServerListener): who watches which topic."""
+
+    def __init__(self, logger):
+        self.logger = logger
+
+    def on_subscribe(self, client, channel) -> None:
+        self.logger.info(f"client {client.id} subscribed to {channel.topic}")
+
+    def on_unsubscribe(self, client, channel) -> None:
+        self.logger.info(f"client {client.id} unsubscribed from {channel.topic}")
+
+
 class LiveView(ManagedNode):
     def __init__(self, context=None, parameter_overrides=None, catalog: TopicCatalog | None = None):
         super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides or [])
@@ -107,7 +120,8 @@ class LiveView(ManagedNode):
                                   subscription_qos(view.spec.qos, "sensor_data"), callback)
         try:
             self.server = foxglove.start_server(name=f"shell_manipulator_sim {self.get_fully_qualified_name()}",
-                                                host=host, port=port, context=self.context_fg)
+                                                host=host, port=port, context=self.context_fg,
+                                                server_listener=SubscriptionLog(self.get_logger()))
         except Exception as exc:   # the SDK raises its own error types (address in use, bad host)
             raise NodeConfigError(f"parameters host={host!r} port={port}: cannot serve: {exc}") from None
         self.url = f"ws://{host}:{self.server.port}"
