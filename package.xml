@@ -38,11 +38,11 @@
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <exec_depend>python3-websocket</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pil</test_depend>
-  <test_depend>python3-websocket</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

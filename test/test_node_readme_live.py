@@ -1,7 +1,9 @@
-"""README "Live comparison in five commands": the commands as written there, run as a user types them (ros2
+"""README "Live comparison in six commands": the commands as written there, run as a user types them (ros2
 run -> python -m shell_manipulator_sim.nodes.<node>, shell-manipulator -> python -m shell_manipulator_sim.cli),
 and the live numbers with default parameters equal `compare --simulate` on the same session (issue 16's
-done-when: hub angle RMSE to 1e-9 rad), as does `compare --sim` of `simulate --pressures`."""
+done-when: hub angle RMSE to 1e-9 rad), as does `compare --sim` of `simulate --pressures`. A Foxglove
+WebSocket client on ws://127.0.0.1:8765 (what the README opens) sees the played rig session thinned to the
+view's display rate on its stamps, the simulation and the comparison's errors."""
 from __future__ import annotations
 
 import json
@@ -13,10 +15,11 @@ from pathlib import Path
 
 from shell_manipulator_sim import testing
 
+from foxglove_client import FoxgloveClient
 from node_testing import bag_messages, error_lines, wait_exit, wait_for_log
 
 ROOT = Path(__file__).resolve().parent.parent
-SECTION = "## Live comparison in five commands"
+SECTION = "## Live comparison in six commands"
 
 
 def readme_commands() -> list[list[str]]:
@@ -35,22 +38,31 @@ def as_argv(words: list[str]) -> list[str]:
 
 def test_five_commands_and_live_equals_offline(domain_id, tmp_path):
     commands = readme_commands()
-    assert len(commands) == 5
+    assert len(commands) == 6
     (tmp_path / "bags").symlink_to(ROOT / "bags")
-    ready = ["simulator ready", "comparing", "recording"]
+    ready = ["simulator ready", "comparing", "recording", "Foxglove WebSocket server on ws://127.0.0.1:8765"]
+    watched = ["/rig/hub_joint", "/sim/hub_joint", "/comparison/hub_angle_error", "/comparison/statistics"]
     procs = []
+    client = None
     try:
-        for words, text in zip(commands[:3], ready):
+        for words, text in zip(commands[:4], ready):
             procs.append(testing.NodeProcess(as_argv(words), domain_id=domain_id, cwd=tmp_path))
             assert wait_for_log(procs[-1], text, 120.0), procs[-1].output
-        player = testing.NodeProcess(as_argv(commands[3]), domain_id=domain_id, cwd=tmp_path)
+        client = FoxgloveClient(8765)                       # the README's ws://127.0.0.1:8765
+        assert client.wait_advertised(41), client.channels.keys()
+        client.subscribe(watched)
+        for topic in watched:                               # the server has taken the subscriptions
+            assert wait_for_log(procs[3], f"subscribed to {topic}", 30.0), procs[3].output
+        player = testing.NodeProcess(as_argv(commands[4]), domain_id=domain_id, cwd=tmp_path)
         procs.append(player)
         assert wait_exit(player, 60.0) == 0, player.output
         assert wait_for_log(procs[0], "ended with its input", 30.0), procs[0].output
-        for proc in procs[:3]:
+        for proc in procs[:4]:
             proc.stop()                                   # Ctrl-C
             assert proc.returncode == 0, proc.output
     finally:
+        if client is not None:
+            client.close()
         for proc in procs:
             proc.close()
     for proc in procs:
@@ -58,9 +70,18 @@ def test_five_commands_and_live_equals_offline(domain_id, tmp_path):
         warnings = [line for line in proc.output.splitlines()
                     if "[WARN]" in line and "still no pressure samples" not in line]
         assert not warnings, proc.output
+    # the view: the rig session on the 20 ms grid of its stamps (display_rate 50 Hz), the model, the errors
+    from shell_manipulator_sim.live.view_channels import Thinning, header_stamp_ns
+
+    rig = [raw for _, raw in bag_messages(ROOT / "bags" / "luffing_load_clean", "/rig/hub_joint")]
+    thinning = Thinning([20_000_000])
+    assert client.messages("/rig/hub_joint") == [raw for raw in rig if thinning.admit(0, header_stamp_ns(raw))]
+    assert 0 < client.count("/rig/hub_joint") < len(rig) / 10
+    assert client.count("/sim/hub_joint") > 10 and client.count("/comparison/hub_angle_error") > 10
+    assert client.count("/comparison/statistics") >= 1
     live = json.loads((tmp_path / "live_report.json").read_text())
     assert live["present"], (live["missing"], procs[1].output[-3000:], procs[0].output[-2000:])
-    offline = subprocess.run(as_argv(commands[4]) + ["--json", "--quiet"], cwd=tmp_path, capture_output=True,
+    offline = subprocess.run(as_argv(commands[5]) + ["--json", "--quiet"], cwd=tmp_path, capture_output=True,
                              text=True, timeout=300)
     assert offline.returncode == 0, offline.stderr
     offline = json.loads(offline.stdout.strip().splitlines()[-1])

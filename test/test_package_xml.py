@@ -5,7 +5,7 @@ exec_depend is used, the test suite's imports are test_depends, and every `-pip`
 rosdep/shell_manipulator_sim.yaml with the pin of constraints.txt.
 
 The keys that are not ROS packages were looked up in the rosdistro's rosdep/python.yaml: python3-numpy, -scipy,
--yaml, -ruamel.yaml, -numba, -matplotlib, -sklearn, -tqdm, -pytest, -hypothesis, -pil, -websocket and
+-yaml, -ruamel.yaml, -numba, -matplotlib, -sklearn, -tqdm, -pytest, -hypothesis, -pil, -websocket (the live-view benchmark's client) and
 python3-rosbags-pip are defined there; llvmlite, threadpoolctl, distributed and foxglove-sdk have no key, so
 they get -pip keys of our own."""
 from __future__ import annotations

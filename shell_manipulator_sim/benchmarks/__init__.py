@@ -15,6 +15,7 @@ BENCHMARKS: dict[str, str] = {
     "streaming": "shell_manipulator_sim.benchmarks.streaming",
     "friction_fit": "shell_manipulator_sim.benchmarks.friction_fit",
     "comparison_node": "shell_manipulator_sim.benchmarks.comparison_node",
+    "comparison_live_view": "shell_manipulator_sim.benchmarks.comparison_live_view",
     "simulator_node": "shell_manipulator_sim.benchmarks.simulator_node",
     "refine_open_world": "shell_manipulator_sim.benchmarks.refine_open_world",
 }

@@ -24,6 +24,7 @@ import struct
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -107,9 +108,12 @@ def _batch_rows(data: bytes) -> np.ndarray:
     return np.frombuffer(data, "<f8", rows * 4, len(data) - rows * 32).reshape(rows, 4)
 
 
-def measure(duration: float, rate: float, node_params: dict | None, output: str) -> dict:
+def measure(duration: float, rate: float, node_params: dict | None, output: str,
+            attach: Callable[[int], tuple[Callable[[], dict], int]] | None = None) -> dict:
     """One playback of a `duration` s session; the bench subscribes to the `output` ("batch" or "sample")
-    error topics of every channel."""
+    error topics of every channel. `attach(domain)`: starts more consumers (a live view) once the node runs and
+    returns (a function that ends them and returns their numbers, kept under "attached"; how many subscribers
+    they add to each played topic, which the playback then waits for)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -126,6 +130,8 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
     work = Path(tempfile.mkdtemp(prefix="bench-comparison-"))
     node = None
     context = None
+    detach = None
+    attached: dict = {}
     try:
         started = time.perf_counter()
         series = write_session(work / "session", duration)
@@ -139,6 +145,10 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
              "-p", f"skip_before:={SKIP_BEFORE}", "-p", f"report_path:={report_path}",
              *[arg for k, v in (node_params or {}).items() for arg in ("-p", f"{k}:={v}")]], domain_id=domain)
 
+        subscribers = 1
+        if attach is not None:
+            detach, extra = attach(domain)
+            subscribers += extra
         context = rclpy.Context()
         rclpy.init(args=[], context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
         bench = rclpy.create_node("comparison_bench", context=context)
@@ -184,10 +194,10 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
         poller = threading.Thread(target=poll, daemon=True)
         poller.start()
         deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline and not (all(p.get_subscription_count() >= 1 for p in publishers)
+        while time.monotonic() < deadline and not (all(p.get_subscription_count() >= subscribers for p in publishers)
                                                    and all(s.get_publisher_count() >= 1 for s, _ in subs)):
             time.sleep(0.01)
-        if not all(p.get_subscription_count() >= 1 for p in publishers):
+        if not all(p.get_subscription_count() >= subscribers for p in publishers):
             raise RuntimeError(f"the comparison node did not subscribe within 30 s:\n{node.output}")
 
         sent: dict[str, dict[int, int]] = {s: {} for _, s in CHANNELS}     # rig stamp -> system time sent [ns]
@@ -221,6 +231,8 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
         while time.monotonic() < deadline and sum(len(v) for v in received.values()) < want:
             time.sleep(0.02)
         node.stop()
+        if detach is not None:
+            attached, detach = detach(), None
         stop_spin.set()
         poller.join(timeout=2.0)
         if not report_path.is_file():
@@ -261,7 +273,7 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
             "node_latency_ms_p50": report.get("latency_ms", {}).get("p50"),
             "node_latency_ms_p99": report.get("latency_ms", {}).get("p99"),
             "node_latency_ms_max": report.get("latency_ms", {}).get("max"),
-            "cpu_count": os.cpu_count(), "load_average_1min": os.getloadavg()[0],
+            "cpu_count": os.cpu_count(), "load_average_1min": os.getloadavg()[0], "attached": attached,
         }
         wall = summary.wall_s
         priority = (node_params or {}).get("realtime_priority", 0)
@@ -298,6 +310,8 @@ def measure(duration: float, rate: float, node_params: dict | None, output: str)
         plan.close()
         return result
     finally:
+        if detach is not None:
+            detach()
         if node is not None:
             node.close()
         if context is not None:
