@@ -33,10 +33,13 @@ class FoxgloveClient:
                     frame = self.ws.recv()
                 except websocket.WebSocketTimeoutException:
                     continue
-                self._file(frame)
+                if frame:                       # '' when the server closes the connection
+                    self._file(frame)
         except (websocket.WebSocketConnectionClosedException, OSError) as exc:
             if not self._closing:
                 self.error = exc
+        except BaseException as exc:           # a frame that is not the protocol: the waiting test fails on it
+            self.error = exc
 
     def _file(self, frame) -> None:
         with self._lock:
@@ -46,8 +49,6 @@ class FoxgloveClient:
                     self.server_info = op
                 elif op["op"] == "advertise":
                     self.channels.update({c["topic"]: c for c in op["channels"]})
-                return
-            if not frame:
                 return
             # MessageData: op 0x01, uint32 subscription id, uint64 log time, payload
             assert frame[0] == 0x01, frame[:1]

@@ -36,7 +36,7 @@ def as_argv(words: list[str]) -> list[str]:
     return [sys.executable, "-m", "shell_manipulator_sim.cli", *words[1:]]
 
 
-def test_five_commands_and_live_equals_offline(domain_id, tmp_path):
+def test_six_commands_and_live_equals_offline(domain_id, tmp_path):
     commands = readme_commands()
     assert len(commands) == 6
     (tmp_path / "bags").symlink_to(ROOT / "bags")
