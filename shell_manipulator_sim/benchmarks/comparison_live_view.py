@@ -71,6 +71,7 @@ class Watcher:
 def attach_live_view(domain: int):
     """Start live_view (port 0) and a watcher on the layout's topics; (detach, subscribers added per topic)."""
     from .. import testing
+    from .comparison_node import _thread_cpu
 
     view = testing.NodeProcess(["-m", "shell_manipulator_sim.nodes.live_view", "--ros-args", "-p", "port:=0"],
                                domain_id=domain)
@@ -88,12 +89,13 @@ def attach_live_view(domain: int):
         if done:
             return done
         counts = watcher.close()
+        cpu = sum(_thread_cpu(view.pid).values())           # the view's CPU over its life
         view.stop()
         shown = re.search(r"(\d+) messages shown, (\d+) thinned", view.output)
         done.update({"frames_received": sum(counts.values()), "topics_watched": len(counts),
                      "view_messages_shown": int(shown.group(1)) if shown else None,
                      "view_messages_thinned": int(shown.group(2)) if shown else None,
-                     "view_exit_code": view.returncode})
+                     "view_cpu_s": cpu, "view_exit_code": view.returncode})
         view.close()
         return done
 
@@ -113,7 +115,8 @@ def run(quick: bool = False) -> dict:
     results["p99_ratio"] = ratio
     ok = view["dropped_messages"] == 0 and ratio <= P99_MARGIN
     print(f"with live_view (watched: {view['attached'].get('frames_received')} frames on "
-          f"{view['attached'].get('topics_watched')} topics): dropped {view['dropped_messages']}, p99 "
+          f"{view['attached'].get('topics_watched')} topics; the view's CPU {view['attached'].get('view_cpu_s', 0):.2f} s "
+          f"in {view['playback_wall_s']:.2f} s of playback): dropped {view['dropped_messages']}, p99 "
           f"{view['publish_latency_ms_p99']:.2f} ms against {base['publish_latency_ms_p99']:.2f} ms without "
           f"(x{ratio:.2f}; target 0 dropped and <= x{P99_MARGIN:g}) -> {'met' if ok else 'NOT met'}", flush=True)
     return results
