@@ -149,9 +149,11 @@ def test_layout_series_are_msg_configs_signals_and_cover_sim_against_rig():
 # ------------------------------------------------------------------------ errors shown from the batches
 def test_error_samples_from_a_batch_are_the_comparisons_own_bytes():
     """The rows of an _error_batch message, re-encoded, are byte for byte what the comparison publishes on its
-    per-sample topic for the same samples (its encoders, nodes/_common)."""
-    from shell_manipulator_sim.live.view_channels import ErrorSampleEncoder, batch_rows, error_topic_of_batch
-    from shell_manipulator_sim.nodes._common import RawEncoder, SampleBatchEncoder
+    per-sample topic for the same samples (its encoder as nodes/comparison.py builds it, live/cdr.py)."""
+    from shell_manipulator_sim.live.comparison import make_channel
+
+    from shell_manipulator_sim.live.cdr import RawEncoder, SampleBatchEncoder
+    from shell_manipulator_sim.live.view_channels import batch_rows, error_sample_encoder, error_topic_of_batch
 
     t = 1700000000.0 + np.arange(5) * 5e-4                 # wall-clock stamps: the ns rounding matters
     error, sim = np.linspace(-1e-3, 1e-3, 5), np.linspace(0.1, 0.2, 5)
@@ -163,8 +165,8 @@ def test_error_samples_from_a_batch_are_the_comparisons_own_bytes():
     spec = error_topic_of_batch(CATALOG, batch_spec)
     assert spec.name == "/comparison/piston_position_error"
     assert error_topic_of_batch(CATALOG, CATALOG.topic("rig", "hub_joint")) is None
-    theirs = RawEncoder(spec.msg_type, spec.frame_id, [spec.signals[f"piston_position_{part}"].path
-                                                       for part in ("error", "sim", "rig")])
-    ours = ErrorSampleEncoder(spec)
+    channel = make_channel(CATALOG, "piston_position", 1.0)
+    theirs = RawEncoder(channel.out_topic.msg_type, channel.out_topic.frame_id, channel.out_fields)
+    ours = error_sample_encoder(CATALOG, spec)
     for k, (stamp_s, e, s, r) in zip(np.rint(t * 1e9).astype(np.int64).tolist(), rows.tolist()):
         assert ours.encode(round(stamp_s * 1e9), e, s, r) == theirs.encode(k, e, s, r)

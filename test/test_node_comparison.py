@@ -114,7 +114,12 @@ def test_player_to_comparison_equals_offline_compare(ros, tmp_path):
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in statistics]
     assert all(0.0 < s < 10.0 for s in stamps), stamps
     tables = [{s.name.split(": ", 1)[1]: {kv.key: kv.value for kv in s.values} for s in m.status} for m in statistics]
-    assert all(set(SIGNALS) <= set(table) for table in tables)
+    # a summary first, then only the signals compared so far (none before the data: "nothing compared yet")
+    assert all(next(iter(table)) == "compared" for table in tables)
+    assert all(set(table) - {"compared"} == set(filter(None, table["compared"]["compared"].split(",")))
+               and all(int(table[k]["count"]) > 0 for k in set(table) - {"compared"}) for table in tables)
+    assert set(tables[-1]) == {"compared", *SIGNALS}
+    tables = [table for table in tables if "hub_angle" in table]
     counts = [int(table["hub_angle"]["count"]) for table in tables]
     assert counts == sorted(counts) and counts[-1] > 0          # running statistics only grow
     latest = tables[-1]["hub_angle"]

@@ -131,7 +131,7 @@ def test_statistics_end_with_the_final_values_on_session_stamps(ros, tmp_path):
             proc.close()
     rig_t = read_signals(bag, "rig")["hub_angle"].t
     for name in nodes:
-        messages = [m for m in of(name) if int(statistics_tables([m])[0]["hub_angle"]["rig_samples"]) > 0]
+        messages = [m for m in of(name) if "hub_angle" in statistics_tables([m])[0]]      # compared ones only
         stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in messages])
         # the session's time base (rig stamps), not the wall clock
         assert stamps.size and np.all((stamps >= rig_t[0] - 1e-6) & (stamps <= rig_t[-1] + 1e-6)), (name, stamps)

@@ -85,6 +85,23 @@ def parse_publish_clock(value: Any) -> bool | None:
     raise NodeConfigError(f"parameter publish_clock={value!r}: use true, false or auto")
 
 
+def clock_publishing(setting: bool | None, pressure: bool, sim_time: bool, namespace: str) -> tuple[bool, str]:
+    """Whether a simulator publishes the global /clock, and a note when auto decided against it in a namespace.
+
+    auto (setting None): in valve mode without use_sim_time the node is the time source of its stamps, but
+    only without a namespace: /clock is global, and two namespaced rigs side by side would both drive it
+    (every use_sim_time node would see time go back); a namespaced rig publishes it only when asked."""
+    if setting is not None:
+        return setting, ""
+    if pressure or sim_time:
+        return False, ""
+    if namespace.strip("/"):
+        return False, (f"not publishing the global /clock in namespace {namespace}: rigs side by side would all "
+                       f"drive it and time would go back for every use_sim_time node (publish_clock:=true if "
+                       f"this rig is the one time source)")
+    return True, ""
+
+
 def parse_time_origin(value: Any) -> float | None:
     """Seconds, or None for 'first_sample'."""
     if isinstance(value, str):

@@ -142,26 +142,15 @@ def batch_rows(data: bytes):
     return np.frombuffer(data, "<f8", rows * 4, len(data) - rows * 32).reshape(rows, 4)
 
 
-class ErrorSampleEncoder:
-    """CDR bytes of the comparison's per-sample error message (geometry_msgs/Vector3Stamped: x = sim - rig,
-    y = sim, z = rig, stamped with the rig stamp, frame_id of msg_configs): a template serialised once, the
-    stamp and the vector (its last 24 bytes) set per sample. Stamps are the batch's float64 seconds rounded
-    to ns, as the comparison rounds them for its own per-sample topic, so the bytes are the same."""
+def error_sample_encoder(catalog: TopicCatalog, error: TopicSpec):
+    """The comparison's own encoder of its per-sample error message (x = sim - rig, y = sim, z = rig, stamped
+    with the rig stamp; live/cdr.RawEncoder): the batch's float64 stamps rounded to ns as the comparison rounds
+    them, so the view's bytes are the comparison's."""
+    from .cdr import RawEncoder
 
-    def __init__(self, spec: TopicSpec):
-        from ..io.bags import default_message, typestore
-
-        if spec.msg_type != "geometry_msgs/msg/Vector3Stamped":
-            raise ValueError(f"{spec.name}: {spec.msg_type}, not the comparison's Vector3Stamped")
-        msg = default_message(spec.msg_type)
-        msg.header.frame_id = spec.frame_id
-        self.template = bytes(typestore().serialize_cdr(msg, spec.msg_type))
-
-    def encode(self, t_ns: int, error: float, sim: float, rig: float) -> bytes:
-        buf = bytearray(self.template)
-        _STAMP.pack_into(buf, 4, *divmod(t_ns, 1_000_000_000))
-        struct.pack_into("<3d", buf, len(buf) - 24, error, sim, rig)
-        return bytes(buf)
+    base = error.key[:-len("_error")]
+    paths = [catalog.signal("comparison", f"{base}_{part}")[1].path for part in ("error", "sim", "rig")]
+    return RawEncoder(error.msg_type, error.frame_id, paths)
 
 
 def error_topic_of_batch(catalog: TopicCatalog, batch: TopicSpec) -> TopicSpec | None:

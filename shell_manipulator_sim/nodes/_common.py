@@ -283,7 +283,7 @@ class QosWatch:
                 line = (f"{name}: incompatible QoS with the {role} of {peer}: {reason} "
                         f"(offered {_qos_text(pub)}, requested {_qos_text(sub)}): nothing passes between "
                         f"them{advice}")
-                node.get_logger().warning(line)
+                getattr(node, "warn", node.get_logger().warning)(line)
                 lines.append(line)
         return lines
 
@@ -313,12 +313,17 @@ class RawInput:
         self.topic_name, self.msg_type, self.handle, self.callback = topic_name, msg_type, handle, callback
 
 
+SOLE_PUBLISHER_CHECK_PERIOD = 0.5     # s between graph checks of a global topic's publishers (a cheap query)
+
+
 class ManagedNode(Node):
     """A Node that can end its own run: `finish(code)` (done, or failed with one logged error line).
 
     Also: topic names relative to its namespace (`topic_name`), parameters set at run time through the
     setters `declare(..., on_set=...)` registers, and incompatible QoS on its topics logged once (QosWatch,
-    checked every QOS_CHECK_PERIOD s on the steady clock)."""
+    checked every QOS_CHECK_PERIOD s on the steady clock). Every warning given through `warn` is kept in
+    `warnings` (the comparison's report carries them). use_sim_time is read when a node starts (its timers,
+    pacing and stamps are set up for one clock): a change at run time is refused, not answered "successful"."""
 
     QOS_CHECK_PERIOD = 2.0
 
@@ -334,6 +339,30 @@ class ManagedNode(Node):
         self.activity = 0   # bumped by callbacks: the drain loop stops when it no longer changes
         self.done = Future()   # completed by finish() or a stop signal: the spin loop returns
         self.raw_inputs: list[RawInput] = []
+        self.warnings: list[str] = []
+
+    def warn(self, text: str) -> None:
+        """A warning logged and kept (once per text) for the node's report."""
+        if text not in self.warnings:
+            self.warnings.append(text)
+            self.get_logger().warning(text)
+
+    def watch_sole_publisher(self, resolved: str) -> None:
+        """Warn once when `resolved` (a global topic this node publishes, /clock) has another publisher."""
+        me = (self.get_name(), self.get_namespace())
+
+        def check() -> None:
+            try:
+                infos = self.get_publishers_info_by_topic(resolved)
+            except Exception:  # the context is going down
+                return
+            others = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                      if (i.node_name, i.node_namespace) != me]
+            if others:
+                self.warn(f"{resolved} has other publishers ({', '.join(sorted(others))}): time goes back for every "
+                          f"use_sim_time node; let one node publish it (publish_clock:=false on the others)")
+
+        self.create_timer(SOLE_PUBLISHER_CHECK_PERIOD, check, clock=steady_clock())
 
     # -- names, QoS, parameters
     def topic_name(self, name: str) -> str:
@@ -372,6 +401,11 @@ class ManagedNode(Node):
     def _on_set_parameters(self, parameters):
         from rcl_interfaces.msg import SetParametersResult
 
+        for parameter in parameters:
+            if parameter.name == "use_sim_time" and parameter.value != self.get_parameter("use_sim_time").value:
+                return SetParametersResult(successful=False, reason=(
+                    "use_sim_time is read when the node starts: restart it with "
+                    f"--ros-args -p use_sim_time:={'true' if parameter.value else 'false'}"))
         for parameter in parameters:
             setter = self.parameter_setters.get(parameter.name)
             if setter is None:

@@ -148,7 +148,7 @@ class ComparisonNode(ManagedNode):
         self.comparison = LiveComparison(
             [make_channel(self.catalog, key, self.report_window) for key in keys], offset=self.offset,
             tolerance=self.tolerance, interp=self.interp, skip_before=self.skip_before, max_lag=self.max_lag,
-            publish=self._publish_pair, warn=self.get_logger().warning, resolve=self.resolved_name)
+            publish=self._publish_pair, warn=self.warn, resolve=self.resolved_name)
         self.channels: list[Channel] = self.comparison.channels
         self.messages: dict[str, int] = self.comparison.messages
         self.latency = self.comparison.latency
@@ -314,8 +314,6 @@ class ComparisonNode(ManagedNode):
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         channels = self.reported_channels()
-        if not self.comparison.has_rig_data() and not final:
-            return                      # no session time yet: the statistics begin with the rig data
         marker = self.comparison.marker(final)
         if marker == self._published_marker:
             return
@@ -328,20 +326,27 @@ class ComparisonNode(ManagedNode):
         else:
             array.header.stamp = self.get_clock().now().to_msg()       # no rig sample yet
         array.header.frame_id = self.stats_frame
-        for c in channels:
+        # first a summary (also before any data: the node is there and says what it waits for), then one
+        # status per compared signal only (a signal never compared has no statistics)
+        compared = [c for c in channels if c.stats.count]
+        summary = DiagnosticStatus(name=f"{self.get_name()}: compared", hardware_id=self.get_fully_qualified_name())
+        summary.level = DiagnosticStatus.OK if compared or not (self.requested or final) else DiagnosticStatus.WARN
+        summary.message = (f"{len(compared)} of {len(channels)} signals compared" if compared else
+                           "nothing compared yet" if not final else "nothing compared")
+        summary.values = [KeyValue(key="compared", value=",".join(c.key for c in compared)), *[
+            KeyValue(key=f"not compared: {c.key}", value=self._missing_reason(c)) for c in channels if not c.stats.count]]
+        if final:
+            summary.values.append(KeyValue(key="final", value="true"))
+        array.status.append(summary)
+        for c in compared:
             status = DiagnosticStatus()
             status.name = f"{self.get_name()}: {c.key}"
             status.hardware_id = self.resolved_name(c.rig_topic.name)
             values = self._channel_values(c)
             if final:
                 values["final"] = True
-            if c.stats.count:
-                status.level = DiagnosticStatus.OK
-                status.message = f"rmse {c.stats.rmse:.6g} {c.rig_signal.unit}"
-            else:
-                # a default signal the data does not carry is no fault; a requested one is
-                status.level = DiagnosticStatus.WARN if self.requested else DiagnosticStatus.OK
-                status.message = self._missing_reason(c)
+            status.level = DiagnosticStatus.OK
+            status.message = f"rmse {c.stats.rmse:.6g} {c.rig_signal.unit}"
             status.values = [KeyValue(key=k, value=status_value(v)) for k, v in values.items()]
             array.status.append(status)
         self.stats_pub.publish(array)
@@ -365,7 +370,8 @@ class ComparisonNode(ManagedNode):
                  "present": [k for k in report.signals], "inputs_not_compared": list(self.inputs_not_compared),
                  "namespace": self.get_namespace(),
                  "latency_ms": self.latency.percentiles_ms(),
-                 "report_window_s": self.report_window, "wall_time_s": time.monotonic() - self.started}
+                 "report_window_s": self.report_window, "wall_time_s": time.monotonic() - self.started,
+                 "warnings": list(self.warnings)}
         return report, extra
 
     def finish_alignment(self) -> None:
@@ -414,7 +420,10 @@ class ComparisonNode(ManagedNode):
         self._publish_statistics(final=True)
         self._wait_for_statistics_acks()
         log = self.get_logger()
-        for c in self.reported_channels():
+        channels = self.reported_channels()
+        if channels and not any(c.stats.count for c in channels):
+            self.warn("nothing compared: " + "; ".join(f"{c.key}: {self._missing_reason(c)}" for c in channels))
+        for c in channels:
             if not c.stats.count:
                 log.info(f"{c.key}: not compared: {self._missing_reason(c)}")
                 continue

@@ -33,7 +33,7 @@ import time
 from collections.abc import Sequence
 
 from ..live.view_channels import (BRIDGED_NAMESPACES, CHANNEL_NAMES, MESSAGE_ENCODING, SCHEMA_ENCODING,
-                                  ErrorSampleEncoder, Thinning, batch_rows, error_topic_of_batch, header_stamp_ns,
+                                  Thinning, batch_rows, error_sample_encoder, error_topic_of_batch, header_stamp_ns,
                                   thinning_interval_ns, view_channels)
 from ..topics import TopicCatalog, load_topics
 from ._common import (ManagedNode, NodeConfigError, declare, positive, required_message_class, run_node,
@@ -150,7 +150,7 @@ class LiveView(ManagedNode):
         forward_batch = self._forwarder(index)
         channel = self.fg_channels[error_index]
         admit, log_message, has_sinks = self.thinning.admit, channel.base.log, channel.has_sinks
-        encode = ErrorSampleEncoder(self.channels[error_index].spec).encode
+        encode = error_sample_encoder(self.catalog, self.channels[error_index].spec).encode
 
         def forward(data: bytes) -> None:
             forward_batch(data)

@@ -11,7 +11,8 @@ Drive modes
               the end position until the run ends (`duration`, default: until stopped). Paced by `rate`
               against the wall clock, or against the node clock (an external /clock) with use_sim_time;
               `rate: 0` runs as fast as possible. The node is then the time source: it publishes /clock
-              (publish_clock auto), so that a consumer with use_sim_time sees the time of the sim stamps.
+              (publish_clock auto), so that a consumer with use_sim_time sees the time of the sim stamps;
+              in a namespace only with publish_clock:=true (two rigs must not both drive the global /clock).
     pressure  the measured chamber pressures of the rig topics (pressure_rodless, pressure_rod; e.g. a
               session played by bag_player) drive the model: the paper's validation set-up. The rule of
               `compare --simulate` and `simulate --pressures` (model.replay): model time 0 is where both
@@ -48,7 +49,8 @@ Parameters (read-only unless marked "settable": `ros2 param set` applies those a
                        mode); settable (applies to the current run)
     rate               pacing factor (1 = real time, 2 = twice as fast; 0 = as fast as possible); valve mode
                        only; settable
-    publish_clock      true | false | auto (auto = true in valve mode without use_sim_time)
+    publish_clock      true | false | auto (auto = true in valve mode without use_sim_time and without a
+                       namespace: /clock is global, so a namespaced rig publishes it only when asked)
     autostart          start a run when the node is up (default true); settable
     exit_when_done     exit (code 0) when the run has ended, after the subscribers acknowledged everything; settable
     time_origin        "first_sample" (default: where both pressures are first measured, as compare --simulate)
@@ -82,7 +84,8 @@ from typing import Any
 
 from ..errors import SimulationError, UserError
 from ..live.cdr import SEC_NS, encode_clock
-from ..live.config import flag_value, load_run_params, number_value, parse_publish_clock, parse_time_origin
+from ..live.config import (clock_publishing, flag_value, load_run_params, number_value, parse_publish_clock,
+                           parse_time_origin)
 from ..live.diagnostics import status_value
 from ..live.outputs import apply_output_corrections, chunk_stamps, input_corrections, output_corrections, output_topics
 from ..live.pacing import ClockTicks, Pacer, RealTimeFactor, chunk_targets
@@ -157,10 +160,10 @@ class SimulatorNode(ManagedNode):
             raise NodeConfigError(f"{self.params_source}: motion.drive_mode {self.mode!r} is not "
                                   f"{' or '.join(DRIVE_MODES)}")
         self.pressure = self.mode == "pressure"
-        clock_setting = parse_publish_clock(publish_clock)
-        # valve mode without an external clock: this node is the time source of its stamps
-        auto_clock = not self.pressure and not self.sim_time
-        self.publish_clock = auto_clock if clock_setting is None else clock_setting
+        self.publish_clock, clock_note = clock_publishing(parse_publish_clock(publish_clock), self.pressure,
+                                                          self.sim_time, self.get_namespace())
+        if clock_note:
+            self.get_logger().info(clock_note)
         if self.publish_clock and self.sim_time:
             raise NodeConfigError("parameter publish_clock: the node cannot publish /clock and follow it "
                                   "(use_sim_time) at once")
@@ -195,6 +198,7 @@ class SimulatorNode(ManagedNode):
             from rosgraph_msgs.msg import Clock
 
             self.clock_pub = self.create_publisher(Clock, self.topic_name(clock_spec.name), clock_spec.qos.to_rclpy())
+            self.watch_sole_publisher(self.clock_pub.topic_name)
         published = {o.spec.name: o.publisher for o in self.outputs}
         if self.clock_pub is not None:
             published[clock_spec.name] = self.clock_pub
