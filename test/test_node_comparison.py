@@ -111,7 +111,8 @@ def test_player_to_comparison_equals_offline_compare(ros, tmp_path):
     assert 1 < len(batches) < len(pair) / 2, len(batches)          # passes batch several samples
     # statistics stamped with the latest rig stamp (the session time base), one status per signal
     assert statistics, node_proc.output
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in statistics]
+    # (the summary before any data has no session time yet: the node clock's, 0 with use_sim_time before /clock)
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in statistics if len(m.status) > 1]
     assert all(0.0 < s < 10.0 for s in stamps), stamps
     tables = [{s.name.split(": ", 1)[1]: {kv.key: kv.value for kv in s.values} for s in m.status} for m in statistics]
     # a summary first, then only the signals compared so far (none before the data: "nothing compared yet")
