@@ -25,8 +25,10 @@ URL = re.compile(r"Foxglove WebSocket server on ws://127\.0\.0\.1:(\d+)")
 
 
 def start_view(ros, params: dict, namespace: str = ""):
+    """A live_view on a free port; reliable subscriptions here (qos_profile msg_configs), so a loaded machine
+    cannot lose a message of the exact comparisons (the default, best effort, is in test_node_readme_live)."""
     extra = ["--ros-args", "-r", f"__ns:={namespace}"] if namespace else []
-    proc = start_node("live_view", {"port": 0, **params}, ros.domain_id, extra=extra)
+    proc = start_node("live_view", {"port": 0, "qos_profile": "msg_configs", **params}, ros.domain_id, extra=extra)
     assert wait_for_log(proc, URL.pattern, 60.0), proc.output
     return proc, int(URL.search(proc.output).group(1))
 

@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from shell_manipulator_sim import testing
 
 from foxglove_client import FoxgloveClient
@@ -73,10 +75,20 @@ def test_six_commands_and_live_equals_offline(domain_id, tmp_path):
     # the view: the rig session on the 20 ms grid of its stamps (display_rate 50 Hz), the model, the errors
     from shell_manipulator_sim.live.view_channels import Thinning, header_stamp_ns
 
+    # (best-effort subscriptions: on a loaded machine the view may lose a message, never the comparison; the
+    # grid then continues, so at most one shown per 20 ms slot of stamps, and nearly every slot shown)
     rig = [raw for _, raw in bag_messages(ROOT / "bags" / "luffing_load_clean", "/rig/hub_joint")]
     thinning = Thinning([20_000_000])
-    assert client.messages("/rig/hub_joint") == [raw for raw in rig if thinning.admit(0, header_stamp_ns(raw))]
-    assert 0 < client.count("/rig/hub_joint") < len(rig) / 10
+    expected = [raw for raw in rig if thinning.admit(0, header_stamp_ns(raw))]
+    shown = client.messages("/rig/hub_joint")
+    positions = {raw: i for i, raw in enumerate(rig)}
+    assert all(raw in positions for raw in shown) and sorted(shown, key=positions.get) == shown
+    stamps = np.array([header_stamp_ns(raw) for raw in shown])
+    slots = (stamps - header_stamp_ns(rig[0])) // 20_000_000
+    assert np.all(np.diff(slots) > 0) and len(expected) >= len(shown) >= 0.95 * len(expected), \
+        (len(shown), len(expected))
+    on_grid = set(expected)
+    assert sum(raw in on_grid for raw in shown) >= 0.95 * len(expected)
     assert client.count("/sim/hub_joint") > 10 and client.count("/comparison/hub_angle_error") > 10
     assert client.count("/comparison/statistics") >= 1
     live = json.loads((tmp_path / "live_report.json").read_text())

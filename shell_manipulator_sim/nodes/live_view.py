@@ -17,9 +17,11 @@ Parameters
     errors_from     batch (default): the per-sample /comparison/<signal>_error channels are shown from the
                     comparison's _error_batch topics (the same numbers and bytes), so an open view does not make
                     the comparison publish its 2 kHz per-sample topics; sample: subscribe to those topics
+    qos_profile     sensor_data (default: best effort, see below) or msg_configs (reliable: every message reaches
+                    the view, which a slow view then costs its publishers in resends)
     poll_period     s between takes of what arrived (default 0.02)
 
-The subscriptions are best effort and relative to the node's namespace (in /rig_a: /rig_a/sim/...): a slow
+The subscriptions are best effort (by default) and relative to the node's namespace (in /rig_a: /rig_a/sim/...): a slow
 view never holds back a reliable publisher's deliveries to the comparison or the recorder, and thinning only
 decides what the view shows (live/view_channels.py); nothing is taken or converted for a channel no client
 subscribes to. Two rigs side by side: one live_view per namespace, each
@@ -36,8 +38,8 @@ from ..live.view_channels import (BRIDGED_NAMESPACES, CHANNEL_NAMES, MESSAGE_ENC
                                   Thinning, batch_rows, error_sample_encoder, error_topic_of_batch, header_stamp_ns,
                                   thinning_interval_ns, view_channels)
 from ..topics import TopicCatalog, load_topics
-from ._common import (ManagedNode, NodeConfigError, declare, positive, required_message_class, run_node,
-                      subscription_qos)
+from ._common import (QOS_PROFILES, ManagedNode, NodeConfigError, declare, positive, required_message_class,
+                      run_node, subscription_qos)
 
 NODE_NAME = "live_view"
 DEFAULT_HOST, DEFAULT_PORT, DEFAULT_DISPLAY_RATE = "127.0.0.1", 8765, 50.0
@@ -81,6 +83,9 @@ class LiveView(ManagedNode):
         namespaces = declare(self, "namespaces", list(BRIDGED_NAMESPACES), "msg_configs namespaces to bridge")
         errors_from = declare(self, "errors_from", "batch", "per-sample error channels from the batch topics "
                               "(batch) or from the per-sample topics (sample)")
+        self.qos_profile = declare(self, "qos_profile", "sensor_data", "sensor_data (best effort) or msg_configs")
+        if self.qos_profile not in QOS_PROFILES:
+            raise NodeConfigError(f"parameter qos_profile={self.qos_profile!r}: use {' or '.join(QOS_PROFILES)}")
         self.poll_period = positive(self, "poll_period", declare(self, "poll_period", 0.02,
                                                                  "s between takes of what arrived"))
         if not 0 <= port <= 65535:
@@ -117,7 +122,7 @@ class LiveView(ManagedNode):
             callback = (self._batch_forwarder(index, derived[view.spec.name]) if view.spec.name in derived
                         else self._forwarder(index))
             self.create_raw_input(cls, self.topic_name(view.spec.name),
-                                  subscription_qos(view.spec.qos, "sensor_data"), callback)
+                                  subscription_qos(view.spec.qos, self.qos_profile), callback)
         try:
             self.server = foxglove.start_server(name=f"shell_manipulator_sim {self.get_fully_qualified_name()}",
                                                 host=host, port=port, context=self.context_fg,
