@@ -44,6 +44,7 @@ def generate_launch_description():
         node("comparison", {"report_path": arg["report"]}),
         node("recorder", {"bag_path": arg["record"], "topics": ["rig"]}),
         node("live_view", {"host": arg["host"], "port": arg["port"], "display_rate": arg["display_rate"]}),
-        node("bag_player", {"bag_path": arg["bag"], "wait_for_subscribers": 4,
+        # the simulator compiles its model on a first start (minutes on a small machine): the session waits
+        node("bag_player", {"bag_path": arg["bag"], "wait_for_subscribers": 4, "wait_for_subscribers_timeout": 900.0,
                             "wait_for_topics": ["/rig/pressure_rodless", "/rig/pressure_rod"]}),
     ])

@@ -31,6 +31,8 @@
   <node pkg="shell_manipulator_sim" exec="bag_player" name="bag_player" namespace="$(var namespace)" output="screen">
     <param name="bag_path" value="$(var bag)"/>
     <param name="wait_for_subscribers" value="4"/>
+    <!-- the simulator compiles its model on a first start (minutes on a small machine): the session waits -->
+    <param name="wait_for_subscribers_timeout" value="900.0"/>
     <param name="wait_for_topics" value="[/rig/pressure_rodless, /rig/pressure_rod]"/>
   </node>
 </launch>
