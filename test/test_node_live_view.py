@@ -214,3 +214,24 @@ def test_two_rigs_side_by_side_each_with_its_own_view(ros, tmp_path):
         assert set(client.channels) == {s.name for s in BRIDGED}
     assert clients["/rig_a"].received[ERROR.name] != clients["/rig_b"].received[ERROR.name]
     assert all("[ERROR]" not in proc.output for proc in [*procs, *(p for p, _ in views.values())])
+
+
+def test_ctrl_c_under_ros2_launch_twice_is_one_clean_stop(ros):
+    """Ctrl-C on `ros2 launch`: the terminal's SIGINT reaches every node of the process group and launch sends
+    each another one; the second, during the teardown, must not become a traceback (found with ros2 launch)."""
+    import os
+    import signal
+
+    view, _ = start_view(ros, {"display_rate": 0.0})
+    try:
+        os.kill(view.pid, signal.SIGINT)
+        assert wait_for_log(view, "stopped by SIGINT", 30.0), view.output     # stopping: the teardown follows
+        try:
+            os.kill(view.pid, signal.SIGINT)                                   # as launch forwards Ctrl-C
+        except ProcessLookupError:
+            pass
+        assert view.wait(30.0) == 0, view.output
+    finally:
+        view.close()
+    assert "Traceback" not in view.output and "KeyboardInterrupt" not in view.output, view.output
+    assert "stopped by SIGINT" in view.output

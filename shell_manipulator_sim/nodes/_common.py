@@ -469,6 +469,7 @@ class ManagedNode(Node):
 
 
 RESEND_PERIOD = 0.5     # s between re-sent stop signals while the node is still being built
+STOP_GRACE = 2.0        # s after a stop by a signal in which the same signal again is absorbed
 
 
 class StopRequest:
@@ -521,8 +522,25 @@ class StopRequest:
         return self.requested
 
     def restore(self) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
+        """Hand the signals back; after a stop by a signal, first absorb the same signal for STOP_GRACE s: Ctrl-C
+        on `ros2 launch` reaches each node twice (the terminal signals the whole process group, launch forwards
+        another), and the second must not become a KeyboardInterrupt in the teardown."""
+        until = time.monotonic() + STOP_GRACE if self.requested else 0.0
+        for sig, previous in self._previous.items():
+            if not until:
+                signal.signal(sig, previous)
+                continue
+
+            def absorb(signum: int, frame: Any, previous: Any = previous) -> None:
+                if time.monotonic() < until:
+                    return
+                signal.signal(signum, previous)
+                if callable(previous):
+                    previous(signum, frame)
+                elif previous == signal.SIG_DFL:
+                    os.kill(os.getpid(), signum)
+
+            signal.signal(sig, absorb)
         self._previous.clear()
 
 
@@ -663,7 +681,9 @@ def run_node(factory: Callable[..., ManagedNode], args: Sequence[str] | None, na
         if stop.requested:
             node.get_logger().info(f"stopped by {stop.signal_name}")
     finally:
-        stop.restore()
+        # the handlers stay until the node is torn down, then absorb a repeated stop for a while (restore):
+        # `ros2 launch` forwards Ctrl-C to nodes that the terminal's SIGINT already reached (seen: live_view's
+        # traceback from a KeyboardInterrupt in the executor's shutdown)
         if executor is not None:
             try:
                 executor.shutdown(timeout_sec=1.0)
@@ -675,4 +695,5 @@ def run_node(factory: Callable[..., ManagedNode], args: Sequence[str] | None, na
             except Exception:
                 pass
         rclpy.try_shutdown(context=context)
+        stop.restore()
     return code
