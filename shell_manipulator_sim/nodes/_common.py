@@ -696,4 +696,10 @@ def run_node(factory: Callable[..., ManagedNode], args: Sequence[str] | None, na
                 pass
         rclpy.try_shutdown(context=context)
         stop.restore()
+        if stop.requested and (args is None or args is sys.argv):
+            # the node's own process, ending on a stop signal: a repeated one is ignored to the end. Python's
+            # finalisation puts its handlers back to the default (a kill: exit code -2 under ros2 launch),
+            # but leaves an ignored signal ignored
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
     return code
