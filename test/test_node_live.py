@@ -133,7 +133,7 @@ def test_statistics_end_with_the_final_values_on_session_stamps(ros, tmp_path):
         tables = statistics_tables(of(name))
         repeats = [i for i in range(1, len(tables)) if tables[i] == tables[i - 1]]
         assert len(tables) >= 2 and not repeats, (name, repeats, len(tables))
-        messages = [m for m in of(name) if int(statistics_tables([m])[0]["hub_angle"]["rig_samples"]) > 0]
+        messages = [m for m in of(name) if "hub_angle" in statistics_tables([m])[0]]      # compared ones only
         stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in messages])
         # the session's time base (rig stamps), not the wall clock
         assert stamps.size and np.all((stamps >= rig_t[0] - 1e-6) & (stamps <= rig_t[-1] + 1e-6)), (name, stamps)

@@ -283,7 +283,7 @@ class QosWatch:
                 line = (f"{name}: incompatible QoS with the {role} of {peer}: {reason} "
                         f"(offered {_qos_text(pub)}, requested {_qos_text(sub)}): nothing passes between "
                         f"them{advice}")
-                node.get_logger().warning(line)
+                getattr(node, "warn", node.get_logger().warning)(line)
                 lines.append(line)
         return lines
 
@@ -313,12 +313,17 @@ class RawInput:
         self.topic_name, self.msg_type, self.handle, self.callback = topic_name, msg_type, handle, callback
 
 
+SOLE_PUBLISHER_CHECK_PERIOD = 0.5     # s between graph checks of a global topic's publishers (a cheap query)
+
+
 class ManagedNode(Node):
     """A Node that can end its own run: `finish(code)` (done, or failed with one logged error line).
 
     Also: topic names relative to its namespace (`topic_name`), parameters set at run time through the
     setters `declare(..., on_set=...)` registers, and incompatible QoS on its topics logged once (QosWatch,
-    checked every QOS_CHECK_PERIOD s on the steady clock)."""
+    checked every QOS_CHECK_PERIOD s on the steady clock). Every warning given through `warn` is kept in
+    `warnings` (the comparison's report carries them). use_sim_time is read when a node starts (its timers,
+    pacing and stamps are set up for one clock): a change at run time is refused, not answered "successful"."""
 
     QOS_CHECK_PERIOD = 2.0
 
@@ -334,6 +339,30 @@ class ManagedNode(Node):
         self.activity = 0   # bumped by callbacks: the drain loop stops when it no longer changes
         self.done = Future()   # completed by finish() or a stop signal: the spin loop returns
         self.raw_inputs: list[RawInput] = []
+        self.warnings: list[str] = []
+
+    def warn(self, text: str) -> None:
+        """A warning logged and kept (once per text) for the node's report."""
+        if text not in self.warnings:
+            self.warnings.append(text)
+            self.get_logger().warning(text)
+
+    def watch_sole_publisher(self, resolved: str) -> None:
+        """Warn once when `resolved` (a global topic this node publishes, /clock) has another publisher."""
+        me = (self.get_name(), self.get_namespace())
+
+        def check() -> None:
+            try:
+                infos = self.get_publishers_info_by_topic(resolved)
+            except Exception:  # the context is going down
+                return
+            others = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                      if (i.node_name, i.node_namespace) != me]
+            if others:
+                self.warn(f"{resolved} has other publishers ({', '.join(sorted(others))}): time goes back for every "
+                          f"use_sim_time node; let one node publish it (publish_clock:=false on the others)")
+
+        self.create_timer(SOLE_PUBLISHER_CHECK_PERIOD, check, clock=steady_clock())
 
     # -- names, QoS, parameters
     def topic_name(self, name: str) -> str:
@@ -372,6 +401,11 @@ class ManagedNode(Node):
     def _on_set_parameters(self, parameters):
         from rcl_interfaces.msg import SetParametersResult
 
+        for parameter in parameters:
+            if parameter.name == "use_sim_time" and parameter.value != self.get_parameter("use_sim_time").value:
+                return SetParametersResult(successful=False, reason=(
+                    "use_sim_time is read when the node starts: restart it with "
+                    f"--ros-args -p use_sim_time:={'true' if parameter.value else 'false'}"))
         for parameter in parameters:
             setter = self.parameter_setters.get(parameter.name)
             if setter is None:
@@ -435,6 +469,7 @@ class ManagedNode(Node):
 
 
 RESEND_PERIOD = 0.5     # s between re-sent stop signals while the node is still being built
+STOP_GRACE = 2.0        # s after a stop by a signal in which the same signal again is absorbed
 
 
 class StopRequest:
@@ -487,8 +522,25 @@ class StopRequest:
         return self.requested
 
     def restore(self) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
+        """Hand the signals back; after a stop by a signal, first absorb the same signal for STOP_GRACE s: Ctrl-C
+        on `ros2 launch` reaches each node twice (the terminal signals the whole process group, launch forwards
+        another), and the second must not become a KeyboardInterrupt in the teardown."""
+        until = time.monotonic() + STOP_GRACE if self.requested else 0.0
+        for sig, previous in self._previous.items():
+            if not until:
+                signal.signal(sig, previous)
+                continue
+
+            def absorb(signum: int, frame: Any, previous: Any = previous) -> None:
+                if time.monotonic() < until:
+                    return
+                signal.signal(signum, previous)
+                if callable(previous):
+                    previous(signum, frame)
+                elif previous == signal.SIG_DFL:
+                    os.kill(os.getpid(), signum)
+
+            signal.signal(sig, absorb)
         self._previous.clear()
 
 
@@ -629,7 +681,9 @@ def run_node(factory: Callable[..., ManagedNode], args: Sequence[str] | None, na
         if stop.requested:
             node.get_logger().info(f"stopped by {stop.signal_name}")
     finally:
-        stop.restore()
+        # the handlers stay until the node is torn down, then absorb a repeated stop for a while (restore):
+        # `ros2 launch` forwards Ctrl-C to nodes that the terminal's SIGINT already reached (seen: live_view's
+        # traceback from a KeyboardInterrupt in the executor's shutdown)
         if executor is not None:
             try:
                 executor.shutdown(timeout_sec=1.0)
@@ -641,4 +695,11 @@ def run_node(factory: Callable[..., ManagedNode], args: Sequence[str] | None, na
             except Exception:
                 pass
         rclpy.try_shutdown(context=context)
+        stop.restore()
+        if stop.requested and (args is None or args is sys.argv):
+            # the node's own process, ending on a stop signal: a repeated one is ignored to the end. Python's
+            # finalisation puts its handlers back to the default (a kill: exit code -2 under ros2 launch),
+            # but leaves an ignored signal ignored
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
     return code
