@@ -38,9 +38,9 @@ def model_values(sim: Any, last_contact: dict[str, int]) -> dict[str, Any]:
     stats = sim.stats() if sim is not None else {}
     step = math.nan
     if sim is not None:
-        from ..solver.rkf45 import C_H
+        from ..solver.rkf45 import C
 
-        step = float(sim.integrator.ctl[C_H])
+        step = float(sim.integrator.ctl[C.h])
     return {
         "integration_real_time_factor": stats.get("real_time_factor", math.nan),
         "solver_step_s": step, "min_step_s": stats.get("min_step_s", math.nan),
