@@ -5,9 +5,10 @@
 #     --calibration-weight peak_radial_N.right.c0.5=0 --calibration-weight right_permanent_contact_s=0
 #     --calibration-start <best of a first run with every figure weighted 1, --calibration-budget 12,12>
 # (cost 7.19 -> 1.60 -> 0.0066). Each calibrated line says so and keeps the reconstruction's value beside it;
-# the reconstruction as a whole is config/rig_reconstruction.yaml (the luffing sample bags were emulated with it).
+# the reconstruction as a whole is config/rig_reconstruction.yaml (`--params reconstruction`). The sample bags
+# are emulated with this file.
 # Figures with the flexible frame (`--set effects.flexible_frame=true`), loaded, c = 0.025 / 0.1 / 0.5 mm:
-# peak radial left 3050 / 3522 / 3920 N (seed 3253 / 3650 / 3811), right 1306 / 1657 / 1853 N (seed 1283 /
+# peak radial left 3050 / 3522 / 3920 N (seed 3253 / 3650 / 3811), right 1305 / 1657 / 1852 N (seed 1283 /
 # 1670 / 4478); axial peaks 218 / 113 N at 0.025 mm (0.07 / 0.09 of the radial; reconstruction 1770 / 2046 N).
 # Tags from the reference: [S] stated in the seed paper, [L] literature, [G] engineering guess, [C] calculated.
 # Global frame: X horizontal, Y up (gravity -Y), Z along the hub axis. Frame-local: x along the arm from the

@@ -1,8 +1,8 @@
 # Rig parameters of the shell manipulator: the reconstruction of model-reference.md §7, as it stood before the
 # seed calibration (issue 26). NOT the defaults (config/rig.yaml): the guessed [G] geometry, masses, tilt and
-# axial stiffness as reconstructed, not calibrated against the seed's Sec. 5-6 figures. The luffing sample bags
-# (bags/luffing_*_clean) were emulated with this file (test/sample_bags.py); use it with them
-# (`--params config/rig_reconstruction.yaml`). SI units throughout.
+# axial stiffness as reconstructed, not calibrated against the seed's Sec. 5-6 figures (`--params reconstruction`;
+# docs/seed-fidelity.md §2-3 were measured on it). The sample bags are emulated with the defaults, not with this
+# file. SI units throughout.
 # Tags from the reference: [S] stated in the seed paper, [L] literature, [G] engineering guess, [C] calculated.
 # Global frame: X horizontal, Y up (gravity -Y), Z along the hub axis. Frame-local: x along the arm from the
 # hub axis, y in-plane normal. Left hub (H1, cylinder side) at z = +b, right hub (H2) at z = -b.
