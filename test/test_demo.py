@@ -12,8 +12,10 @@ def test_demo_runs_every_step(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout
     assert len(re.findall(r"^== ", out, flags=re.M)) == 5, out
-    # the simulated luffing ends at the reference's end angle (-180 deg start, 55 deg swing)
-    assert re.search(r"final hub angle -235\.\d\d deg", out), out
+    # the simulated luffing ends at the reference's end angle (-180 deg start, 55 deg swing): -234.99 deg measured
+    # on the seed-calibrated defaults (their 160 kg ramming mass leaves the P controller 0.01 deg short)
+    final = re.search(r"final hub angle (-?\d+\.\d\d) deg", out)
+    assert final and abs(float(final.group(1)) + 235.0) < 0.05, out
     # compare against the clean session: the hub angle agrees to well under a tenth of a degree
     rmse = float(re.search(r"^hub_angle\s+rad\s+\d+\s+(\S+)", out, flags=re.M).group(1))
     assert rmse < 1e-3
