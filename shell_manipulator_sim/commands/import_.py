@@ -44,4 +44,7 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(("topic", "messages"), sorted(summary.counts.items())))
     if summary.skipped:
         print(f"optional signals not in the file: {', '.join(summary.skipped)}")
+    if summary.unknown_scales:
+        print(f"scale unknown (the map's factor is a guess): {', '.join(summary.unknown_scales)}: their values, and "
+              f"every figure derived from them, are in relative units")
     return 0

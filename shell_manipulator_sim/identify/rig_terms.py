@@ -115,6 +115,9 @@ class RigTerms:
     default_model: str = spec(default="lugre_film")
     least_squares: LeastSquaresConditioning = spec(default=LeastSquaresConditioning(),
                                                    doc="conditioning of --method ls")
+    mesh_period: float = spec("m", ge=0.0, default=0.0,
+                              doc="a gear between the actuator and its load: the travel per tooth (rad on a rotary "
+                                  "bench); a damaged tooth is a torque ripple at this period (0: no gear)")
 
     def validate(self) -> None:
         if self.motion not in MOTIONS:
@@ -162,6 +165,11 @@ class RigTerms:
     def balance_term(self, name: str) -> FreeValue:
         """The FreeValue of a force-balance term (a session's own offset: the offset's)."""
         return getattr(self, OFFSET if name.startswith(OFFSET + "@") else name)
+
+    @property
+    def measures_load(self) -> bool:
+        """A measured force or torque enters the balance (else only pressures, inertia and friction do)."""
+        return bool(self.measured_forces)
 
     @property
     def uses_rodless_pressure(self) -> bool:

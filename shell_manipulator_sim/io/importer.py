@@ -6,13 +6,24 @@ of its result:
 
     format: auto                    # auto (by suffix) | table | mat
     separator: auto                 # auto | comma | semicolon | tab | whitespace   (tables)
-    header: false                   # first non-comment line holds column names (tables)
+    skip_lines: 0                   # a logger's preamble before the header (tables)
+    header: false                   # first non-comment line holds column names (tables; "PA [cnt]" -> PA_cnt)
+    units_line: false               # the line after the header holds units (tables)
+    decimal: point                  # point | comma (1,25)
     columns: [time_ms, force_N]     # names of the columns (tables without header, or renaming)
     time: {column: time_ms, unit: ms}   # or {column: Sample, unit: sample, rate: 2000}, or {rate: 2000} (row number)
     constants: {gtau: 35.15}
     signals:
       drive_force: {expression: "gtau * vir", unit: N}
       external_force: {expression: pulses_N, unit: N, optional: true}   # skipped when a column is absent
+      pressure_rod: {expression: "6.1e-3 * PB_cnt", unit: bar, scale: unknown}  # raw counts, factor a guess
+
+Raw counts are carried as counts times their scale factor: `scale: stated` (the default) says the factor is
+the sensor's calibration; `scale: unknown` says it is a guess (a nominal full scale), so everything derived
+from that signal is in relative units. The bag records each signal's scale in its metadata
+(`IMPORT_SCALES_KEY`, read back by `import_scales`), and identification and diagnosis say so.
+Rows of a logger that fills its text columns only on the first rows end early or with empty cells; that is
+accepted where the missing cells are columns the map does not read.
 
 Columns the map does not use are not read (text columns, counters). Several files (or a folder) go into one bag
 one after the other; a file whose time restarts is shifted to begin `file_gap` (1 s) after the previous one.
@@ -39,6 +50,7 @@ from ..yamlio import load_yaml
 from .readers import RawTable, is_identifier, read_source
 
 NAMESPACE = "rig"
+IMPORT_SCALES_KEY = "shell_manipulator_sim.import.scales"   # bag custom_data: JSON {signal: {scale, ...}}
 SAMPLE_UNIT = "sample"          # a time column that counts samples: t = value / rate
 FILE_GAP = 1.0                  # s between files whose times restart (one stroke per file)
 
@@ -60,6 +72,9 @@ class SignalColumn:
     expression: str = spec(doc="linear expression of columns and constants, e.g. '35.15 * vir - 3.2'")
     unit: str = spec(doc="unit of the expression's value; converted to the msg_configs unit of the signal")
     optional: bool = spec(default=False, doc="skip the signal when one of its columns is absent")
+    scale: Literal["stated", "unknown"] = spec(
+        default="stated", doc="stated: the expression's factor is the sensor's calibration; unknown: a guess "
+                              "(raw counts of an uncalibrated channel): values and what follows are relative")
 
 
 @dataclass(frozen=True)
@@ -70,6 +85,9 @@ class ImportMapFile:
     format: Literal["auto", "table", "mat"] = spec(default="auto")
     separator: Literal["auto", "comma", "semicolon", "tab", "whitespace"] = spec(default="auto")
     header: bool = spec(default=False)
+    skip_lines: int = spec(ge=0, default=0, doc="lines before the header or the first row (a logger's preamble)")
+    units_line: bool = spec(default=False, doc="the line after the header holds units (skipped)")
+    decimal: Literal["point", "comma"] = spec(default="point", doc="decimal mark of the numbers")
     columns: tuple[str, ...] = spec(default=[])
     comment: str = spec(default="#")
     namespace: Literal["rig"] = spec(default="rig", doc="imported logs are rig recordings")
@@ -314,12 +332,38 @@ class ImportSummary:
     t_end: float = math.nan
     files: list[dict] = field(default_factory=list)    # per file: file, rows, time_shift_s
     skipped_columns: list[str] = field(default_factory=list)   # columns the map does not use (not read)
+    scales: dict[str, dict] = field(default_factory=dict)      # signal -> {scale, expression, unit}
+
+    @property
+    def unknown_scales(self) -> list[str]:
+        return sorted(k for k, v in self.scales.items() if v["scale"] == "unknown")
 
     def as_dict(self) -> dict:
         return {"source": str(self.source), "map": str(self.map_path), "out": str(self.out_bag),
                 "counts": self.counts, "signals": self.signals, "skipped": self.skipped, "rows": self.rows,
                 "t_start": self.t_start, "t_end": self.t_end, "files": self.files,
-                "skipped_columns": self.skipped_columns}
+                "skipped_columns": self.skipped_columns, "scales": self.scales,
+                "relative_units": self.unknown_scales}
+
+
+def import_scales(bag) -> dict[str, dict]:
+    """The scale of each imported signal of a bag ({signal: {scale: stated|unknown, expression, unit}}); empty
+    for a bag that was not imported (emulated, recorded: SI by construction)."""
+    import json
+
+    from .bags import bag_contents
+
+    text = bag_contents(bag).custom.get(IMPORT_SCALES_KEY)
+    return json.loads(text) if text else {}
+
+
+def relative_signals(bags) -> list[str]:
+    """The signals of the bags whose scale is unknown (their values and what follows from them are relative)."""
+    out: set[str] = set()
+    for bag in bags:
+        if isinstance(bag, (str, Path)):
+            out.update(k for k, v in import_scales(bag).items() if v.get("scale") == "unknown")
+    return sorted(out)
 
 
 def _missing(table: RawTable, names: list[str]) -> list[str]:
@@ -394,7 +438,8 @@ def read_log(source: Path, import_map: ImportMap) -> tuple[np.ndarray, dict[str,
     """One rig log converted by the map: (t [s], signals, skipped optional signals, the table)."""
     raw = import_map.raw
     table = read_source(Path(source), raw.format, separator=raw.separator, header=raw.header,
-                        column_names=raw.columns, comment=raw.comment, numeric=import_map.used_columns())
+                        column_names=raw.columns, comment=raw.comment, numeric=import_map.used_columns(),
+                        skip_lines=raw.skip_lines, units_line=raw.units_line, decimal=raw.decimal)
     t, signals, skipped = convert_table(table, import_map)
     return t, signals, skipped, table
 
@@ -461,12 +506,18 @@ def import_to_bag(source, map_path: Path, out_bag: Path, storage: str = "mcap") 
         by_topic.setdefault(topic.key, {})[signal] = values
     # log time = stamp, shifted when the log starts before 0 (a pre-trigger): log times cannot be negative
     log_ns = np.round((t - min(float(t[0]), 0.0)) * 1e9).astype(np.int64)
+    scales = {k: {"scale": raw.signals[k].scale, "expression": raw.signals[k].expression,
+                  "unit": raw.signals[k].unit} for k in signals}
+    import json
+
     with SignalBagWriter(out_bag, catalog, storage=storage) as bag:
         for topic_key, values in by_topic.items():
             bag.write_topic(raw.namespace, topic_key, t, values, log_times_ns=log_ns)
+        bag.set_custom_data(IMPORT_SCALES_KEY, json.dumps(scales, sort_keys=True))
         counts = dict(bag.counts)
     summary = ImportSummary(files[0] if len(files) == 1 else Path(str(source)), import_map.path, Path(out_bag),
                             counts, list(signals), skipped_all, int(t.size), float(t[0]), float(t[-1]))
     summary.files = [{"file": str(f), "rows": n, "time_shift_s": sh} for f, n, sh in zip(files, file_rows, shifts)]
     summary.skipped_columns = sorted(skipped_columns)
+    summary.scales = scales
     return summary

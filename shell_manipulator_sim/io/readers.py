@@ -55,20 +55,45 @@ def _split(line: str, separator: str) -> list[str]:
     return line.split()
 
 
-def _number(cell: str) -> float:
+def _number(cell: str, decimal_comma: bool = False) -> float:
     if cell == "":
         return math.nan   # an empty cell is a missing value; the importer rejects it where it is used
-    return float(cell)
+    return float(cell.replace(",", ".") if decimal_comma else cell)
+
+
+def column_identifier(name: str, index: int) -> str:
+    """A header name as the map can write it: identifiers stay as they are, others ("PA [cnt]", "Temp.Oil",
+    "2nd gauge") become identifiers ("PA_cnt", "Temp_Oil", "c_2nd_gauge"); an empty name is col<index+1>."""
+    if _IDENTIFIER.match(name):
+        return name
+    key = re.sub(r"[^A-Za-z0-9_]+", "_", name).strip("_")
+    if not key:
+        return f"col{index + 1}"
+    return key if _IDENTIFIER.match(key) else f"c_{key}"
+
+
+def _content(line: str, separator: str) -> str:
+    """A line without its line end and surrounding blanks, keeping the separators: a row whose last cells
+    are empty ends in separators ("...\t12\t\t"), and stripping those would lose its columns."""
+    if separator in ("tab", "comma", "semicolon"):
+        return line.strip(" \r\n")
+    return line.strip()
 
 
 def read_table(path: Path, separator: str = "auto", header: bool = False, column_names: Sequence[str] = (),
-               comment: str = "#", numeric: Collection[str] | None = None) -> RawTable:
+               comment: str = "#", numeric: Collection[str] | None = None, skip_lines: int = 0,
+               units_line: bool = False, decimal: str = "point") -> RawTable:
     """Read a delimited table. `separator`: auto, comma, semicolon, tab or whitespace.
 
-    `header`: the first non-comment line holds column names (replaced by `column_names` if given). Without a
-    header the columns are named by `column_names`, or col1, col2, ... Rows with a different number of cells
-    than the first are an error (no silent padding). `numeric`: the columns to read as numbers (default all);
-    the others are skipped unread, so a text column (a channel name, a date) does not stop the import.
+    `skip_lines`: lines before the header or the first row that are not part of the table (a logger's
+    preamble: device, date, rate). `header`: the first non-comment line holds column names (replaced by
+    `column_names` if given; names that are not identifiers are made identifiers, `column_identifier`);
+    `units_line`: the line after the header holds units (skipped). Without a header the columns are named by
+    `column_names`, or col1, col2, ... Rows with a different number of cells than the header are an error,
+    except where the cells missing at the end (or extra empty ones) are columns that are not read: a logger
+    that fills its text columns only on the first rows ends the other rows early or with empty cells.
+    `numeric`: the columns to read as numbers (default all); the others are skipped unread, so a text column
+    (a channel name, a date) anywhere in the row does not stop the import. `decimal`: point or comma (1,5).
     """
     path = Path(path)
     try:
@@ -81,22 +106,26 @@ def read_table(path: Path, separator: str = "auto", header: bool = False, column
         raise DataError(f"{path}: not a text table (byte {exc.start} is not UTF-8)") from None
     except OSError as exc:
         raise DataError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    lines = [(number, line.strip()) for number, line in enumerate(text.splitlines(), start=1)]
-    lines = [(n, line) for n, line in lines if line and not (comment and line.startswith(comment))]
+    numbered = list(enumerate(text.splitlines(), start=1))[skip_lines:]
+    lines = [(n, line) for n, line in numbered if line.strip() and not (comment and line.strip().startswith(comment))]
     if not lines:
         raise DataError(f"{path}: no data rows")
     if separator == "auto":
         first = lines[1][1] if header and len(lines) > 1 else lines[0][1]
-        separator = "comma" if "," in first else ("semicolon" if ";" in first else "whitespace")
+        separator = ("tab" if "\t" in first.strip() else "comma" if "," in first and decimal != "comma" else
+                     "semicolon" if ";" in first else "whitespace")
+    lines = [(n, _content(line, separator)) for n, line in lines]
     names: list[str]
     if header:
         header_line, lines = lines[0], lines[1:]
-        names = _split(header_line[1], separator)
+        names = [column_identifier(name, i) for i, name in enumerate(_split(header_line[1], separator))]
         if column_names:
             if len(column_names) != len(names):
                 raise DataError(f"{path}: line {header_line[0]}: header has {len(names)} columns, "
                                 f"the map names {len(column_names)}")
             names = list(column_names)
+        if units_line:
+            lines = lines[1:]
         if not lines:
             raise DataError(f"{path}: no data rows after the header")
     else:
@@ -108,25 +137,31 @@ def read_table(path: Path, separator: str = "auto", header: bool = False, column
         dup = sorted({n for n in names if names.count(n) > 1})
         raise DataError(f"{path}: duplicate column name(s) {', '.join(dup)}")
     wanted = [i for i, name in enumerate(names) if numeric is None or name in numeric]
+    last_read = max(wanted, default=-1)
+    decimal_comma = decimal == "comma"
     data = np.empty((len(lines), len(wanted)))
     locations = np.empty(len(lines), dtype=np.int64)
     for row, (number, line) in enumerate(lines):
         cells = _split(line, separator)
         if len(cells) != width:
-            raise DataError(f"{path}: line {number}: expected {width} columns, got {len(cells)}")
+            # short: the missing cells are unread columns at the end; long: the extra cells are empty
+            fits = last_read < len(cells) < width or (len(cells) > width and not any(cells[width:]))
+            if not fits:
+                raise DataError(f"{path}: line {number}: expected {width} columns, got {len(cells)}")
+            cells = (cells + [""] * width)[:width]
         try:
-            data[row] = [_number(cells[i]) for i in wanted]
+            data[row] = [_number(cells[i], decimal_comma) for i in wanted]
         except ValueError:
-            bad = next(i for i in wanted if not _is_number(cells[i]))
+            bad = next(i for i in wanted if not _is_number(cells[i], decimal_comma))
             raise DataError(f"{path}: line {number}: column {names[bad]}: {cells[bad]!r} is not a number") from None
         locations[row] = number
     skipped = tuple(name for i, name in enumerate(names) if i not in set(wanted))
     return RawTable(path, {names[i]: data[:, j].copy() for j, i in enumerate(wanted)}, locations, "line", skipped)
 
 
-def _is_number(cell: str) -> bool:
+def _is_number(cell: str, decimal_comma: bool = False) -> bool:
     try:
-        _number(cell)
+        _number(cell, decimal_comma)
         return True
     except ValueError:
         return False

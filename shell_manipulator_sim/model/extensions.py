@@ -83,6 +83,13 @@ EXTENSIONS: dict[str, ExtensionSpec] = {spec.name: spec for spec in (
         "cylinder friction drifts over the session (oil temperature)",
         (P("rate", 0.0, -0.05, 0.05, "1/s", "friction force multiplied by (1 + rate * t)"),)),
     ExtensionSpec(
+        "gear_mesh_ripple", "physics", "model.gear_mesh",
+        "a torque ripple at the gear-mesh period along the travel (a damaged or worn tooth)",
+        (P("sine", 0.0, -1e4, 1e4, "N", "resisting force (torque) a_s sin(2 pi x / period) added"),
+         P("cosine", 0.0, -1e4, 1e4, "N", "resisting force (torque) a_c cos(2 pi x / period) added"),
+         # the travel per tooth, a property of the gear (the rig terms' mesh_period), not fitted
+         P("period", 0.0, 0.0, 1e3, "m", "travel (rad on a rotary actuator) per tooth", fitted=False))),
+    ExtensionSpec(
         "constant_force_offset", "physics", "model.hydraulics",
         "a constant force on the piston the model lacks (mis-zeroed load cell, spring, hose drag)",
         (P("force", 0.0, -2000.0, 2000.0, "N", "added to the cylinder force along A->B"),)),

@@ -37,10 +37,11 @@ from ..identify.rig_terms import RigTerms
 from ..model import friction as fr
 from ..model.extensions import extension_parameter
 from ..rig.sensors import NEUTRAL
-from .effects import RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, extended_params, \
+from .effects import CATALOGUE, RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, extended_params, \
     model_effects
 from ..measure.transforms import to_measured, to_true, transforms
 from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, read_source, source_name
+from ..model.gear_mesh import mesh_ripple
 
 SIGNAL = "cylinder_friction"         # the compared signal of a linear bench (a rotary one: actuator_friction)
 FRICTION_EXTENSIONS = ("direction_asymmetric_friction", "position_dependent_friction",
@@ -388,11 +389,21 @@ class FrictionSessionModel(SessionModel):
                 continue
             if name == "constant_force_offset" and self.offsets == "per_session":
                 continue        # every session has its own offset already
+            if name == "gear_mesh_ripple":
+                continue
             if name == "pressure_dependent_friction" and self.reference_pressure is not None:
                 out.append(candidate(name, bounds=self._pressure_bounds(),
                                      settings={"reference_pressure": self.reference_pressure}))
                 continue
             out.append(candidate(name))
+        if self.terms.mesh_period > 0.0 and "gear_mesh_ripple" not in enabled:
+            # a gear in the drive: a ripple at its mesh period; amplitudes bounded by the friction level
+            span = 2.0 * self._force_scale()
+            ripple = candidate("gear_mesh_ripple", bounds={"sine": (-span, span), "cosine": (-span, span)},
+                               settings={"period": self.terms.mesh_period})
+            unit = self.terms.units["force"]
+            out.append(dataclasses.replace(ripple, units=(("sine", unit), ("cosine", unit),
+                                                          ("period", self.terms.units["position"]))))
         for signal in required_signals(self.terms):
             for name in SENSOR_EXTENSIONS:
                 if name in enabled:
@@ -459,7 +470,7 @@ class FrictionSessionModel(SessionModel):
         from .effects import CATALOGUE
 
         effects = list(effects)
-        catalogue = [e for e in model_effects(effects) if e.source == CATALOGUE]
+        catalogue = [e for e in model_effects(effects) if e.source == CATALOGUE and e.name != "gear_mesh_ripple"]
         direct = [e for e in catalogue if e.name in EXTENSION_SLOTS]
         other = tuple(e for e in catalogue if e.name not in EXTENSION_SLOTS)
         cache = self.__dict__.setdefault("_vector_cache", {})
@@ -552,6 +563,7 @@ class FrictionSessionModel(SessionModel):
         terms_changes = self._rig_terms_changes(effects)
         balance.update({k: v for k, v in terms_changes.items() if k in balance})
         residual_terms = [e for e in effects if e.kind == "residual"]
+        ripples = [e for e in effects if e.source == CATALOGUE and e.name == "gear_mesh_ripple"]
         out = []
         for index, rec in enumerate(self.records):
             if part is not None and part not in rec.masks:
@@ -588,6 +600,8 @@ class FrictionSessionModel(SessionModel):
                                      np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(p_A),
                                      np.ascontiguousarray(p_B), fp_full)
             friction = mult * raw - force_offset
+            for e in ripples:           # model/gear_mesh.py: resisting, read in the balance like friction
+                friction = friction + mesh_ripple(x, e.value("period"), e.value("sine"), e.value("cosine"))
             for e in residual_terms:
                 columns = self._regressor_arrays(index)
                 for key, value in e.values:

@@ -34,6 +34,7 @@ ACTS_IN: dict[str, tuple[str, ...]] = {
     "pressure_dependent_friction": ALL_SESSIONS,
     "friction_drift": ALL_SESSIONS,
     "constant_force_offset": ALL_SESSIONS,
+    "gear_mesh_ripple": (),        # the shell rig has no gear (rig/fleet.py's rotary units have)
     "joint_viscous_damping": LUFFING,
     "clearance_change": LUFFING,
     "support_stiffness_change": LUFFING,
