@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "simulate": "shell_manipulator_sim.commands.simulate",
     "study": "shell_manipulator_sim.commands.study",
     "refine": "shell_manipulator_sim.commands.refine",
+    "diagnose": "shell_manipulator_sim.commands.diagnose",
     "reindex": "shell_manipulator_sim.commands.reindex",
 }
 

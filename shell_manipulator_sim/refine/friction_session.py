@@ -48,6 +48,7 @@ FRICTION_EXTENSIONS = ("direction_asymmetric_friction", "position_dependent_fric
                        "pressure_dependent_friction", "friction_drift")
 SENSOR_EXTENSIONS = ("sensor_delay", "sensor_scale", "measurement_offset")
 CACHE_SIZE = 16
+PRESSURE_SUM_SPREAD = 0.02   # pressure_dependent_friction needs p_A + p_B to vary by this share (std / mean)
 # friction-session extensions whose one value is a slot of the friction vector (or the constant force): set
 # directly, without rebuilding the rig parameters for every evaluation
 EXTENSION_SLOTS = {"direction_asymmetric_friction": fr.NEGATIVE_SCALE, "position_dependent_friction":
@@ -277,6 +278,7 @@ class FrictionSessionModel(SessionModel):
         # sum when the base is calibrated to them, else the parameter file's friction.reference_pressure_sum (the
         # pressure sum it was identified at: identify-friction writes its sessions' mean)
         self.reference_pressure, reference_reason, self.pressure_range = None, "", (0.0, 0.0)
+        self.pressure_sum_varies = False
         if terms.uses_rodless_pressure or terms.uses_rod_pressure:
             if calibrate:
                 sums = np.concatenate([(r.data.p_A + r.data.p_B)[r.masks[FIT]] for r in self.records
@@ -288,6 +290,13 @@ class FrictionSessionModel(SessionModel):
                 reference_reason = "the parameter file's friction.reference_pressure_sum, where its friction holds"
             pressures = np.concatenate([(r.data.p_A + r.data.p_B)[m] for r in self.records for m in r.masks.values()])
             self.pressure_range = (float(np.min(pressures)), float(np.max(pressures)))
+            spread = float(np.std(pressures) / max(abs(float(np.mean(pressures))), 1e-300))
+            # a factor on a pressure sum that hardly varies is the friction level itself: not a separate effect
+            self.pressure_sum_varies = spread >= PRESSURE_SUM_SPREAD
+            if not self.pressure_sum_varies:
+                self.notes.append(f"pressure_dependent_friction not offered: the sessions' p_A + p_B varies by "
+                                  f"{100 * spread:.2g} % only (a factor on it would be the friction level, which the "
+                                  f"friction parameters are)")
         self._cache: OrderedDict = OrderedDict()
         self.settings = SessionSettings(model, model_reason, label, rig_terms_reason or "given", bool(calibrate),
                                         calibrate_reason, self.min_speed, speed_reason, self.offsets, offsets_reason,
@@ -385,7 +394,8 @@ class FrictionSessionModel(SessionModel):
         out = []
         uses_pressure = self.terms.uses_rodless_pressure or self.terms.uses_rod_pressure
         for name in (*FRICTION_EXTENSIONS, "constant_force_offset"):
-            if name in enabled or (name == "pressure_dependent_friction" and not uses_pressure):
+            if name in enabled or (name == "pressure_dependent_friction" and not (uses_pressure and
+                                                                                  self.pressure_sum_varies)):
                 continue
             if name == "constant_force_offset" and self.offsets == "per_session":
                 continue        # every session has its own offset already
