@@ -108,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
     terms = load_rig_terms(rig_terms)
     model = args.model or terms.default_model
     method = resolve_method(args.method, model, terms)
+    check_session_kinds(args.bags)
     data, raw, labels = read_sessions(args.bags, terms, differentiator_for(method))
     with case_mapper(args.dask, args.dask_workers) as mapper:      # the runs: serial, or on Dask
         result, problem = identify_data(data, terms, params, model, method, args.runs, args.seed,
@@ -117,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
     if method == "ls" and (args.runs > 1 or args.dask):
         result.notes.append("least squares is one deterministic solve: --runs and --dask have no effect")
     attach_noise(result, problem, raw, labels, terms, data)
+    scope = describe_scope(result, terms, args.bags)
+    refuse_if_nothing_identified(result, args.bags)
     if args.validate:
         result.validation = evaluate_on(args.validate, terms, problem, result, params)
     truth_errors = None
@@ -144,6 +147,57 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_report(result, args, figures, truth_errors)
     return 0
+
+
+def check_session_kinds(bags) -> None:
+    """A luffing session (a hub angle recorded) is not a friction session: one line, exit 2."""
+    from ..errors import UserError
+    from ..refine.session import LUFFING, detect_kind
+
+    for bag in bags:
+        if detect_kind(bag) == LUFFING:
+            raise UserError(f"identify-friction: {bag} is a luffing session (it records hub_angle), not a friction "
+                            f"session: friction identification needs the actuator's position with its chamber "
+                            f"pressures or a measured force, moved both ways at several speeds (e.g. emulate "
+                            f"--session friction_id); refine BAG compares luffing sessions with the model")
+
+
+def flagged_parameters(result) -> dict[str, str]:
+    """Parameter -> why it is not identified (or at a bound of its search range)."""
+    flagged = dict(result.identifiability)
+    for name in result.at_bounds:
+        flagged.setdefault(name, "at a bound of its search range")
+    return flagged
+
+
+def refuse_if_nothing_identified(result, bags) -> None:
+    """No friction parameter identified: nothing to hand on (one line, exit 2, no file)."""
+    from ..errors import UserError
+    from ..model.friction import FRICTION_PARAMETER_NAMES
+
+    flagged = flagged_parameters(result)
+    friction = [n for n in result.free if n in FRICTION_PARAMETER_NAMES]
+    if friction and all(n in flagged for n in friction):
+        raise UserError(f"identify-friction: {', '.join(map(str, bags))}: no friction parameter is identified "
+                        f"({len(friction)} of {len(friction)} not identified or at a bound, e.g. {friction[0]}: "
+                        f"{flagged[friction[0]]}): a friction session moving the actuator both ways at several "
+                        f"speeds is needed")
+
+
+def describe_scope(result, terms, bags) -> tuple[str, str]:
+    """What the balance determines and cannot, with unknown scales; added to the result's notes."""
+    from ..identify.rig_terms import balance_scope
+    from ..io.importer import relative_signals
+
+    determines, cannot = balance_scope(terms)
+    relative = relative_signals(bags)
+    result.notes.append(f"these rig terms determine {determines}; they cannot determine {cannot}")
+    if relative:
+        result.notes.append(f"scale unknown on {', '.join(relative)} (the import map's factor is a guess): every "
+                            f"force and torque figure here is in relative units")
+    result.data["relative_signals"] = relative
+    result.data["determines"], result.data["cannot_determine"] = determines, cannot
+    return determines, cannot
 
 
 def compare_with_truth(truth_params, problem, result) -> dict[str, float]:
@@ -202,7 +256,14 @@ def _print_report(result, args, figures, truth_errors=None) -> None:
                 print(f"validation {line}")
     for note in result.notes:
         print(f"note: {note}")
+    flagged = flagged_parameters(result)
+    identified = [n for n in result.free if n not in flagged]
+    print(f"identified: {', '.join(identified) or 'nothing'}" +
+          (f"; not identified: {'; '.join(f'{n} ({why})' for n, why in flagged.items())}" if flagged else "") +
+          (f"; relative units ({', '.join(result.data['relative_signals'])} of unknown scale)"
+           if result.data.get("relative_signals") else ""))
     if args.out:
-        print(f"wrote {args.out}")
+        print(f"wrote {args.out}" + (f" (with {len(flagged)} parameter(s) flagged as not identified)" if flagged
+                                     else ""))
     for f in figures:
         print(f"wrote {f}")

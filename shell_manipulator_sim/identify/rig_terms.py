@@ -180,6 +180,27 @@ class RigTerms:
         return self.area_rod != 0.0
 
 
+def balance_scope(terms: RigTerms) -> tuple[str, str]:
+    """(what the force balance of these rig terms determines, what it cannot), one sentence each."""
+    u = terms.units
+    rotary = terms.motion == "rotary"
+    force, mass, area = ("torque", "inertia", "displacement") if rotary else ("force", "moving mass", "area")
+    free = [name for name, label in (("moving_mass", mass), ("offset", f"a constant {force}"),
+                                     ("position_stiffness", f"a spring-like {force}"))
+            if getattr(terms, name).identify]
+    if terms.measures_load:
+        loads = ", ".join(terms.measured_forces)
+        return (f"the friction {force} and {', '.join(free) or 'no balance term'} in {u['force']}, against the "
+                f"pressure {force} and the measured {loads}",
+                f"a load {force} beyond the measured {loads}")
+    gauge = "the pressure gauges' scale"
+    return (f"the friction {force} and the {mass} (from the accelerations of {terms.position_signal}) relative to "
+            f"the pressure {force} {'D' if rotary else 'A'} (p_A - p_B): in units of the {area} x {gauge}",
+            f"the {area} itself (friction, {mass} and offset all scale with it), a load {force} on the actuator "
+            f"(nothing measures it: it is read as friction, {mass} or offset), and the chambers' leakage (the "
+            f"pressures are measured, the flow is not)")
+
+
 def rig_terms_dir() -> Path:
     return resources.config_dir() / "identification"
 
