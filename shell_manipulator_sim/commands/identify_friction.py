@@ -108,7 +108,6 @@ def run(args: argparse.Namespace) -> int:
     terms = load_rig_terms(rig_terms)
     model = args.model or terms.default_model
     method = resolve_method(args.method, model, terms)
-    check_session_kinds(args.bags)
     data, raw, labels = read_sessions(args.bags, terms, differentiator_for(method))
     with case_mapper(args.dask, args.dask_workers) as mapper:      # the runs: serial, or on Dask
         result, problem = identify_data(data, terms, params, model, method, args.runs, args.seed,
@@ -149,17 +148,16 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def check_session_kinds(bags) -> None:
-    """A luffing session (a hub angle recorded) is not a friction session: one line, exit 2."""
-    from ..errors import UserError
+def session_kinds(bags) -> str:
+    """What kind of session each bag is (refine's reading of its topics), for a refusal's message."""
     from ..refine.session import LUFFING, detect_kind
 
-    for bag in bags:
-        if detect_kind(bag) == LUFFING:
-            raise UserError(f"identify-friction: {bag} is a luffing session (it records hub_angle), not a friction "
-                            f"session: friction identification needs the actuator's position with its chamber "
-                            f"pressures or a measured force, moved both ways at several speeds (e.g. emulate "
-                            f"--session friction_id); refine BAG compares luffing sessions with the model")
+    kinds = {str(b): detect_kind(b) for b in bags}
+    luffing = [b for b, k in kinds.items() if k == LUFFING]
+    if luffing:
+        return (f"{', '.join(luffing)} {'is a luffing session' if len(luffing) == 1 else 'are luffing sessions'} "
+                f"(hub_angle recorded), not a friction session")
+    return "a friction session without the excitation the friction acts in"
 
 
 def flagged_parameters(result) -> dict[str, str]:
@@ -178,10 +176,11 @@ def refuse_if_nothing_identified(result, bags) -> None:
     flagged = flagged_parameters(result)
     friction = [n for n in result.free if n in FRICTION_PARAMETER_NAMES]
     if friction and all(n in flagged for n in friction):
-        raise UserError(f"identify-friction: {', '.join(map(str, bags))}: no friction parameter is identified "
-                        f"({len(friction)} of {len(friction)} not identified or at a bound, e.g. {friction[0]}: "
-                        f"{flagged[friction[0]]}): a friction session moving the actuator both ways at several "
-                        f"speeds is needed")
+        raise UserError(f"identify-friction: nothing identified ({len(friction)} of {len(friction)} friction "
+                        f"parameters not identified or at a bound, e.g. {friction[0]}: {flagged[friction[0]]}): "
+                        f"{session_kinds(bags)}; it needs a friction session: the actuator's position with its "
+                        f"chamber pressures (or a measured force) moved both ways at several speeds (emulate "
+                        f"--session friction_id); refine BAG compares a luffing session with the model")
 
 
 def describe_scope(result, terms, bags) -> tuple[str, str]:

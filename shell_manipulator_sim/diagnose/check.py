@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 LIKE, DIFFERS, BASELINE_WEAK = "like the baseline", "differs", "baseline too weak to say"
-SURE_RATIO = 2.0
+SURE_RATIO = 1.5
 
 
 @dataclass(frozen=True)
@@ -128,13 +128,21 @@ def check_unit(task: UnitTask) -> dict:
     left = f"{after:.4g}, within the healthy spread" if explained else \
         f"{after:.4g}, still {after / task.threshold:.2f}x the threshold"
     out["why"] = f"{ratio:.2f}x the threshold; with the effect the distance is {left}"
-    weak = _touches(out["effect"], task.not_identified)
+    return baseline_guard(out, task.not_identified)
+
+
+def baseline_guard(finding: dict, not_identified) -> dict:
+    """A finding whose effect changes a parameter the baseline did not identify is the baseline's weakness, not
+    the unit's: said so (verdict BASELINE_WEAK, low), the effect kept for the record."""
+    effect = finding.get("effect")
+    weak = _touches(effect, tuple(not_identified)) if effect else []
     if weak:
-        out["verdict"] = BASELINE_WEAK
-        out["sure"] = "low"
-        out["why"] = (f"the selected effect changes {', '.join(weak)}, which the baseline did not identify: the "
-                      f"difference may be the baseline's, not the unit's ({out['why']})")
-    return out
+        finding = dict(finding)
+        finding["verdict"] = BASELINE_WEAK
+        finding["sure"] = "low"
+        finding["why"] = (f"the selected effect changes {', '.join(weak)}, which the baseline did not identify: the "
+                          f"difference may be the baseline's, not the unit's ({finding['why']})")
+    return finding
 
 
 def check_units(units, baseline, mapper=map) -> list[dict]:
