@@ -49,13 +49,19 @@ def test_healthy_like_the_baseline_and_the_gear_tooth_named(diagnosis, fleet):
     doc = json.loads(stdout)                       # exactly one JSON document on stdout
     _, _, truths = fleet
     baseline = doc["baseline"]
-    # the threshold is the healthy units' own spread: 2 x the larger leave-one-out distance
-    assert baseline["threshold"] == pytest.approx(2.0 * max(baseline["distances"].values()), rel=1e-12)
+    # the thresholds are the healthy units' own spread: 2 x the larger distance of a healthy unit from its own model,
+    # and each parameter's spread over the healthy units (floored at 2 % of its level)
+    assert baseline["threshold"] == pytest.approx(2.0 * max(baseline["own"].values()), rel=1e-12)
+    values = [v["F_c"] for v in baseline["unit_parameters"].values()]
+    assert baseline["parameter_mean"]["F_c"] == pytest.approx(sum(values) / 2, rel=1e-12)
+    assert baseline["parameter_spread"]["F_c"] >= 0.02 * baseline["parameter_mean"]["F_c"]
     assert any("relative units" in w for w in baseline["weaknesses"])      # the gauges' scale is unknown
     assert any("2 healthy units" in w for w in baseline["weaknesses"])
     assert doc["relative_units"] is True
     units = {u["unit"]: u for u in doc["units"]}
-    assert units["healthy_c"]["verdict"] == "like the baseline" and units["healthy_c"]["effect"] is None
+    healthy = units["healthy_c"]
+    assert healthy["verdict"] == "like the baseline" and healthy["effect"] is None and healthy["candidates"] == []
+    assert healthy["structure_ratio"] <= 1.0 and max(abs(z) for z in healthy["parameter_z"].values()) <= 5.0
     gear = units["gear"]
     assert gear["verdict"] == "differs" and gear["effect"]["label"] == "gear_mesh_ripple"
     p = gear["effect"]["params"]
@@ -64,7 +70,9 @@ def test_healthy_like_the_baseline_and_the_gear_tooth_named(diagnosis, fleet):
     # errors of 0.2 % move them little); measured 6.17 / 0.69 rad on this fleet
     assert math.hypot(p["sine"], p["cosine"]) == pytest.approx(truth["ripple"], rel=0.1)
     assert math.atan2(p["cosine"], p["sine"]) == pytest.approx(truth["ripple_phase"], abs=0.1)
-    assert gear["ratio"] > 1.0 and gear["distance_with_effect"] < gear["threshold"] and gear["sure"] == "high"
+    # found in the structure (the unit's own model leaves the ripple), so its friction level was calibrated first
+    assert gear["structure_ratio"] > 1.5 and gear["effect"]["calibrated"] is True
+    assert gear["distance_with_effect"] < gear["threshold"] and gear["sure"] == "high"
     assert sorted(Path(f).name for f in doc["figures"]) == ["diagnose_gear.png", "diagnose_healthy_c.png"]
     assert all((root / "plots" / Path(f).name).stat().st_size > 0 for f in doc["figures"])
     header = (root / "baseline.yaml").read_text().splitlines()[:6]
@@ -81,12 +89,14 @@ def test_an_effect_on_what_the_baseline_did_not_identify_is_its_weakness(diagnos
 
 
 def test_one_healthy_unit_is_a_weakness_said(fleet, tmp_path):
-    from shell_manipulator_sim.diagnose.baseline import ONE_UNIT_MARGIN, build_baseline
+    from shell_manipulator_sim.diagnose.baseline import ONE_UNIT_SPREAD, build_baseline
 
     _, bags, _ = fleet
     baseline = build_baseline({"a": (bags["healthy_a"],)}, "rotary_vane", tmp_path)
-    assert baseline.threshold == pytest.approx(ONE_UNIT_MARGIN * baseline.own["a"], rel=1e-12)
-    assert baseline.distances == {} and any("one healthy unit" in w for w in baseline.weaknesses)
+    assert any("one healthy unit" in w for w in baseline.weaknesses)
+    # no spread to read: the stand-in is 10 % of each level (an offset: of the friction level)
+    assert baseline.parameter_spread["k2"] >= ONE_UNIT_SPREAD * baseline.parameter_mean["k2"]
+    assert baseline.parameter_spread["offset"] >= ONE_UNIT_SPREAD * baseline.parameters["F_c"] * 0.999
 
 
 def test_identify_friction_says_what_the_balance_determines(fleet, tmp_path, capsys):
@@ -108,7 +118,8 @@ def test_identify_friction_refuses_a_luffing_session(tmp_path, capsys):
     code = cli.main(["identify-friction", str(ROOT / "bags" / "luffing_load_clean"), "--out", str(tmp_path / "id.yaml")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
-    assert "is a luffing session (it records hub_angle), not a friction session" in err[0]
+    assert err[0].startswith("error: identify-friction: nothing identified (")
+    assert "luffing_load_clean is a luffing session (hub_angle recorded), not a friction session" in err[0]
     assert not (tmp_path / "id.yaml").exists()
 
 

@@ -92,12 +92,13 @@ def run(quick: bool = False, dask: str | None = None, workers: int | None = None
             healthy_n += 1
             healthy_ok += ok
         effect = f["effect"]
+        zmax = max((abs(v) for v in f["parameter_z"].values()), default=0.0)
         rows.append((unit.name, f"{unit.fault} {unit.magnitude:g}" if unit.fault else "healthy", f["verdict"],
-                     f"{f['ratio']:.2f}x", effect["label"] if effect else "", effect["size"] if effect else "",
+                     f"{f['structure_ratio']:.2f}x", f"{zmax:.1f}", effect["label"] if effect else "", effect["size"] if effect else "",
                      ", ".join(f["equivalents"]), f["sure"] or "", "ok" if ok else "MISS"))
     from ..commands._common import format_table
 
-    print(format_table(("unit", "truth", "verdict", "distance / threshold", "effect", "size", "equivalents",
+    print(format_table(("unit", "truth", "verdict", "structure", "largest |z|", "effect", "size", "equivalents",
                         "how sure", ""), rows))
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu0

@@ -1,18 +1,22 @@
 """The healthy baseline: one model identified on the healthy units' sessions, and their own spread.
 
 The baseline model is the friction identification (identify/fit.py) pooled over every healthy unit's sessions,
-with the rig terms of the fleet. How far a unit is from it is its *distance*: the RMS of the residual of the
-compared signal (refine's friction-session record: the friction torque of the balance against the model's,
-over the compared speeds) with the baseline's parameters held, nothing recalibrated.
+with the rig terms of the fleet. Units differ from each other in two ways, and both are read off the healthy
+units themselves:
 
-What counts as "like the baseline" comes from the healthy units themselves: each healthy unit's distance from
-the model identified on the *other* healthy units (leave one out) is what unit-to-unit spread alone gives.
-The threshold is SPREAD_MARGIN x the largest of those (a few units show only part of a fleet's spread); with
-one healthy unit there is no spread to read, and its distance from its own model x ONE_UNIT_MARGIN stands in
-(said as a weakness). Everything the baseline cannot say is listed as a weakness: parameters not identified
-or at a bound, a spread far above each unit's own fit, few healthy units, and signals of unknown scale (then
-every torque is in relative units; the distances' ratios, the verdicts and the effects' relative sizes do not
-depend on that scale).
+* in *structure*: what a unit's own identification (the baseline's model form, its parameters fitted to that
+  unit alone) leaves unexplained. Its `distance` is the RMS of the residual of the compared signal (refine's
+  friction-session record: the friction torque of the balance against the model's, over the compared speeds).
+  A gear ripple or a friction that changes along the stroke stays in it, whatever the unit's friction level.
+  "Like the baseline" in structure: within SPREAD_MARGIN x the largest distance of a healthy unit;
+* in *parameters*: the unit's own identified values (friction, inertia, offset) against the healthy units'
+  mean and spread; beyond PARAMETER_Z spreads is a difference (a seal defect raising the friction level, a
+  gauge reading off). The spread is floored at the values' own standard errors and at SPREAD_FLOOR of the
+  level (a few units show only part of a fleet's spread).
+
+Everything the baseline cannot say is listed as a weakness: parameters not identified or at a bound, few
+healthy units (one: no spread to read, a stand-in of ONE_UNIT_SPREAD), and signals of unknown scale (then every
+torque is in relative units; the ratios, the verdicts and the effects' relative sizes do not depend on it).
 """
 from __future__ import annotations
 
@@ -25,9 +29,10 @@ import numpy as np
 
 from ..errors import UserError
 
-SPREAD_MARGIN = 2.0          # threshold = this x the largest leave-one-out distance of a healthy unit
-ONE_UNIT_MARGIN = 2.0        # one healthy unit: this x its distance from its own model
-SPREAD_FACTOR_NOTE = 3.0     # healthy units this much farther from each other than from their own fit: said
+SPREAD_MARGIN = 2.0          # structure threshold = this x the largest distance of a healthy unit from its own model
+PARAMETER_Z = 5.0            # a parameter beyond this many healthy spreads from their mean differs
+SPREAD_FLOOR = 0.02          # the spread of a parameter is at least this share of its level
+ONE_UNIT_SPREAD = 0.1        # one healthy unit: a stand-in spread of this share of each level
 PLOT_POINTS = 4000           # residual samples kept per unit for the figures
 
 
@@ -108,26 +113,56 @@ class Baseline:
     model: str
     params_path: str
     units: dict[str, list[str]]
-    parameters: dict[str, float]
+    parameters: dict[str, float]                # the pooled identification
     std_errors: dict[str, float]
     not_identified: dict[str, str]              # parameter -> why (not identified or at a bound)
-    distances: dict[str, float]                 # healthy unit -> distance from the others' model
-    own: dict[str, float]                       # healthy unit -> distance from its own model
-    threshold: float
+    own: dict[str, float]                       # healthy unit -> distance from its own model (structure)
+    unit_parameters: dict[str, dict[str, float]]    # healthy unit -> its own identified values
+    parameter_mean: dict[str, float]
+    parameter_spread: dict[str, float]          # the spread used (floored)
+    threshold: float                            # structure
     threshold_rule: str
     weaknesses: list[str]
     relative_signals: list[str]                 # signals of unknown scale: torques are relative
     force_unit: str
     signal: str
     position_unit: str = "m"
+    parameter_z: float = PARAMETER_Z
 
     def to_json(self) -> dict:
         return asdict(self)
 
 
+def own_identification(bags, rig_terms: str, params, model: str | None, path: Path):
+    """(the unit's own identified values, its distance from its own model, the flagged parameters)."""
+    result, _ = identify_units(bags, rig_terms, params, model)
+    own_params = write_identified(path, params, result, rig_terms)
+    flagged = dict(result.identifiability)
+    for n in result.at_bounds:
+        flagged.setdefault(n, "at a bound of its search range")
+    values = {n: float(result.parameters[n]) for n in result.free}
+    errors = {n: float(v) for n, v in result.std_errors.items()}
+    return values, errors, distance(bags, own_params, rig_terms, model), flagged
+
+
+def spreads(unit_values: Mapping[str, Mapping[str, float]], errors: Mapping[str, float], level: float
+            ) -> tuple[dict[str, float], dict[str, float]]:
+    """(mean, spread) of each parameter over the healthy units; the spread floored at the standard error and
+    at SPREAD_FLOOR of the level (an offset: of the friction level `level`)."""
+    names = sorted({k for v in unit_values.values() for k in v})
+    mean, spread = {}, {}
+    for n in names:
+        x = np.array([v[n] for v in unit_values.values() if n in v])
+        mean[n] = float(np.mean(x))
+        scale = level if n == "offset" or n.startswith("offset@") else abs(mean[n])
+        sd = float(np.std(x, ddof=1)) if x.size > 1 else ONE_UNIT_SPREAD * scale
+        spread[n] = max(sd, float(errors.get(n, 0.0)), SPREAD_FLOOR * scale)
+    return mean, spread
+
+
 def build_baseline(units: Mapping[str, tuple[str, ...]], rig_terms: str, workdir: Path, params=None,
                    model: str | None = None, mapper=map) -> Baseline:
-    """Identify the baseline on every healthy unit, read their spread (leave one out) and say what it cannot."""
+    """Identify the baseline on every healthy unit, read their spread and say what it cannot."""
     from ..identify.rig_terms import load_rig_terms
     from ..io.importer import relative_signals
     from ..params import load_params
@@ -150,41 +185,31 @@ def build_baseline(units: Mapping[str, tuple[str, ...]], rig_terms: str, workdir
         raise UserError(f"diagnose: the baseline identifies no friction parameter on the healthy units ({listing}): "
                         f"give sessions that move the actuator both ways at several speeds")
     params_path = workdir / "baseline_params.yaml"
-    base_params = write_identified(params_path, params, result, rig_terms)
+    write_identified(params_path, params, result, rig_terms)
     names = list(units)
     own: dict[str, float] = {}
-    loo: dict[str, float] = {}
+    unit_values: dict[str, dict[str, float]] = {}
+    errors: dict[str, float] = {}
     for name in names:
-        r_own, _ = identify_units(units[name], rig_terms, params, model)
-        own[name] = distance(units[name], write_identified(workdir / f"own_{name}.yaml", params, r_own, rig_terms),
-                             rig_terms, model).rms
-        if len(names) > 1:
-            others = [b for n in names if n != name for b in units[n]]
-            r_other, _ = identify_units(others, rig_terms, params, model)
-            p_other = write_identified(workdir / f"without_{name}.yaml", params, r_other, rig_terms)
-            loo[name] = distance(units[name], p_other, rig_terms, model).rms
+        values, errs, d, _ = own_identification(units[name], rig_terms, params, model, workdir / f"own_{name}.yaml")
+        own[name], unit_values[name] = d.rms, values
+        for k, v in errs.items():
+            errors[k] = max(errors.get(k, 0.0), v)
+    level = abs(float(result.parameters.get("F_c", 0.0))) or 1.0
+    mean, spread = spreads(unit_values, errors, level)
     weaknesses = []
     for n, why in sorted(flagged.items()):
         weaknesses.append(f"{n} not identified by the healthy units' sessions ({why}): a unit differing there "
                           f"is not a finding")
+    threshold = SPREAD_MARGIN * max(own.values())
+    worst = max(own, key=own.get)
+    rule = (f"{SPREAD_MARGIN:g} x the largest distance of a healthy unit from its own model ({worst}: "
+            f"{own[worst]:.4g} {terms.units['force']}); parameters within {PARAMETER_Z:g} healthy spreads")
     if len(names) == 1:
-        threshold = ONE_UNIT_MARGIN * own[names[0]]
-        rule = (f"{ONE_UNIT_MARGIN:g} x the one healthy unit's distance from its own model "
-                f"({own[names[0]]:.4g} {terms.units['force']})")
-        weaknesses.append("one healthy unit: the unit-to-unit spread is not known, the threshold is a stand-in "
-                          "(give two or more healthy units)")
-    else:
-        threshold = SPREAD_MARGIN * max(loo.values())
-        worst = max(loo, key=loo.get)
-        rule = (f"{SPREAD_MARGIN:g} x the largest distance of a healthy unit from the model of the others "
-                f"({worst}: {loo[worst]:.4g} {terms.units['force']})")
-        if len(names) < 3:
-            weaknesses.append(f"{len(names)} healthy units: the spread rests on few units")
-        ratio = float(np.median(list(loo.values())) / max(np.median(list(own.values())), 1e-300))
-        if ratio > SPREAD_FACTOR_NOTE:
-            weaknesses.append(f"the healthy units are {ratio:.1f}x farther from each other's model than from "
-                              f"their own: the unit-to-unit spread sets the threshold, and a difference below it "
-                              f"cannot be seen")
+        weaknesses.append(f"one healthy unit: the unit-to-unit spread is not known, {100 * ONE_UNIT_SPREAD:.0f} % of "
+                          f"each parameter stands in (give two or more healthy units)")
+    elif len(names) < 3:
+        weaknesses.append(f"{len(names)} healthy units: the spread rests on few units")
     relative = relative_signals(all_bags(units))
     if relative:
         weaknesses.append(f"scale unknown on {', '.join(relative)}: every torque figure is in relative units "
@@ -194,6 +219,7 @@ def build_baseline(units: Mapping[str, tuple[str, ...]], rig_terms: str, workdir
                     units={k: list(v) for k, v in units.items()},
                     parameters={n: float(result.parameters[n]) for n in result.free},
                     std_errors={n: float(v) for n, v in result.std_errors.items()}, not_identified=flagged,
-                    distances=loo, own=own, threshold=float(threshold), threshold_rule=rule, weaknesses=weaknesses,
+                    own=own, unit_parameters=unit_values, parameter_mean=mean, parameter_spread=spread,
+                    threshold=float(threshold), threshold_rule=rule, weaknesses=weaknesses,
                     relative_signals=relative, force_unit=force_unit, signal=terms.units["friction_signal"],
                     position_unit=terms.units["position"])

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-FINDINGS_HEADER = ("unit", "verdict", "distance", "vs threshold", "effect", "size",
+FINDINGS_HEADER = ("unit", "verdict", "distance", "structure", "largest |z|", "effect", "size",
                    "equivalent (the data cannot separate)", "how sure")
 
 
@@ -13,12 +13,12 @@ def baseline_lines(baseline) -> list[str]:
              f"{baseline.rig_terms}; torques in {baseline.force_unit}"]
     values = ", ".join(f"{k} {v:.4g}" for k, v in baseline.parameters.items())
     lines.append(f"baseline model: {values} (written to {baseline.params_path})")
-    if baseline.distances:
-        spread = ", ".join(f"{k} {v:.4g}" for k, v in baseline.distances.items())
-        lines.append(f"healthy spread (each unit against the others' model): {spread}")
     own = ", ".join(f"{k} {v:.4g}" for k, v in baseline.own.items())
-    lines.append(f"each healthy unit against its own model: {own}")
-    lines.append(f"like the baseline: distance <= {baseline.threshold:.4g} ({baseline.threshold_rule})")
+    lines.append(f"healthy structure (each unit against its own model): {own}")
+    spread = ", ".join(f"{k} {baseline.parameter_mean[k]:.4g} +- {v:.2g}" for k, v in baseline.parameter_spread.items())
+    lines.append(f"healthy parameters (mean +- spread): {spread}")
+    lines.append(f"like the baseline: distance from its own model <= {baseline.threshold:.4g} "
+                 f"({baseline.threshold_rule})")
     for w in baseline.weaknesses:
         lines.append(f"baseline weakness: {w}")
     return lines
@@ -28,7 +28,9 @@ def findings_rows(findings: list[dict]) -> list[tuple]:
     rows = []
     for f in findings:
         effect = f["effect"]
-        rows.append((f["unit"], f["verdict"], f"{f['distance']:.4g}", f"{f['ratio']:.2f}x",
+        zmax = max(f["parameter_z"].items(), key=lambda kv: abs(kv[1]), default=("", 0.0))
+        rows.append((f["unit"], f["verdict"], f"{f['distance']:.4g}", f"{f['structure_ratio']:.2f}x",
+                     f"{abs(zmax[1]):.1f} ({zmax[0]})" if zmax[0] else "",
                      effect["label"] if effect else "", effect["size"] if effect else "",
                      ", ".join(f["equivalents"]) if effect else "", f["sure"] or ""))
     return rows
