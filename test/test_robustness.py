@@ -134,10 +134,13 @@ BAG_ENTRIES: dict[str, BagEntry] = {
     "identify-friction": BagEntry(
         lambda bag, out, i: ["identify-friction", bag, *TINY_FIT, "--out", out / "p.yaml", "--plots",
                              out / "figures", "--json"],
-        guard=("shell_manipulator_sim.identify.plots:write_figures",)),
+        # the synthetic session identifies nothing, which is refused after every input check (issue 22)
+        guard=("shell_manipulator_sim.identify.plots:write_figures",
+               "shell_manipulator_sim.commands.identify_friction:refuse_if_nothing_identified")),
     "identify-friction --validate": BagEntry(
         lambda bag, out, i: ["identify-friction", i["good"], "--validate", bag, *TINY_FIT, "--out",
-                             out / "p.yaml", "--json"]),
+                             out / "p.yaml", "--json"],
+        guard=("shell_manipulator_sim.commands.identify_friction:refuse_if_nothing_identified",)),
     "simulate --pressures": BagEntry(
         lambda bag, out, i: ["simulate", "--pressures", bag, "--duration", "0.05", *RIGID, "--out",
                              out / "previous", "--json"]),

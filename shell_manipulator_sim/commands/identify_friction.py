@@ -92,7 +92,8 @@ def continued_balance(params, rig_terms: str) -> dict[str, float] | None:
 
 def run(args: argparse.Namespace) -> int:
     from ..identify.data import read_sessions
-    from ..identify.fit import attach_noise, differentiator_for, evaluate_on, identify_data, resolve_method
+    from ..identify.fit import attach_noise, describe_scope, differentiator_for, evaluate_on, identify_data, \
+        resolve_method
     from ..identify.rig_terms import load_rig_terms
     from ..parallel import case_mapper
     from ..params import load_params
@@ -117,13 +118,13 @@ def run(args: argparse.Namespace) -> int:
     if method == "ls" and (args.runs > 1 or args.dask):
         result.notes.append("least squares is one deterministic solve: --runs and --dask have no effect")
     attach_noise(result, problem, raw, labels, terms, data)
-    scope = describe_scope(result, terms, args.bags)
-    refuse_if_nothing_identified(result, args.bags)
+    describe_scope(result, terms, args.bags)         # what the balance determines and cannot, unknown scales
     if args.validate:
         result.validation = evaluate_on(args.validate, terms, problem, result, params)
     truth_errors = None
     if args.truth:
         truth_errors = compare_with_truth(load_params(args.truth), problem, result)
+    refuse_if_nothing_identified(result, args.bags)      # after every input is checked, before any output
     figures = []
     with StagedOutputs() as staged:      # the parameter file and the figures appear together, or not at all
         if args.out:
@@ -181,22 +182,6 @@ def refuse_if_nothing_identified(result, bags) -> None:
                         f"{session_kinds(bags)}; it needs a friction session: the actuator's position with its "
                         f"chamber pressures (or a measured force) moved both ways at several speeds (emulate "
                         f"--session friction_id); refine BAG compares a luffing session with the model")
-
-
-def describe_scope(result, terms, bags) -> tuple[str, str]:
-    """What the balance determines and cannot, with unknown scales; added to the result's notes."""
-    from ..identify.rig_terms import balance_scope
-    from ..io.importer import relative_signals
-
-    determines, cannot = balance_scope(terms)
-    relative = relative_signals(bags)
-    result.notes.append(f"these rig terms determine {determines}; they cannot determine {cannot}")
-    if relative:
-        result.notes.append(f"scale unknown on {', '.join(relative)} (the import map's factor is a guess): every "
-                            f"force and torque figure here is in relative units")
-    result.data["relative_signals"] = relative
-    result.data["determines"], result.data["cannot_determine"] = determines, cannot
-    return determines, cannot
 
 
 def compare_with_truth(truth_params, problem, result) -> dict[str, float]:

@@ -89,14 +89,16 @@ def distance(bags, params, rig_terms: str, model: str | None = None) -> Distance
 def identify_units(bags, rig_terms: str, params, model: str | None = None):
     """The friction identification pooled over the bags: (result, problem)."""
     from ..identify.data import read_sessions
-    from ..identify.fit import differentiator_for, identify_data, resolve_method
+    from ..identify.fit import describe_scope, differentiator_for, identify_data, resolve_method
     from ..identify.rig_terms import load_rig_terms
 
     terms = load_rig_terms(rig_terms)
     model = model or terms.default_model
     method = resolve_method("auto", model, terms)
     data, _, _ = read_sessions(list(bags), terms, differentiator_for(method))
-    return identify_data(data, terms, params, model, method)
+    result, problem = identify_data(data, terms, params, model, method)
+    describe_scope(result, terms, list(bags))
+    return result, problem
 
 
 def write_identified(path: Path, params, result, rig_terms: str):

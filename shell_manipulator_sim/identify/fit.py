@@ -354,3 +354,19 @@ def identified_params(params, result: IdentificationResult, rig_terms: str | Pat
 __all__ = ["identify_friction", "identify_data", "IdentificationResult", "RunResult", "RunTask", "run_fit",
            "fit_runs", "identified_params", "evaluate_on", "MODEL_PARAMETERS", "METHODS", "resolve_method",
            "differentiator_for"]
+
+
+def describe_scope(result, terms, bags) -> tuple[str, str]:
+    """What the balance determines and cannot, with unknown scales; added to the result's notes."""
+    from ..io.importer import relative_signals
+    from .rig_terms import balance_scope
+
+    determines, cannot = balance_scope(terms)
+    relative = relative_signals(bags)
+    result.notes.append(f"these rig terms determine {determines}; they cannot determine {cannot}")
+    if relative:
+        result.notes.append(f"scale unknown on {', '.join(relative)} (the import map's factor is a guess): every "
+                            f"force and torque figure here is in relative units")
+    result.data["relative_signals"] = relative
+    result.data["determines"], result.data["cannot_determine"] = determines, cannot
+    return determines, cannot

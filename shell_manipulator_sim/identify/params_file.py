@@ -15,7 +15,7 @@ def write_params_file(path: Path, params, result, rig_terms=None) -> None:
     runs = "" if result.method == "ls" else f", {len(result.runs)} run(s)"
     unit = "N*m" if result.data.get("motion") == "rotary" else "N"
     header = [
-        f"# cylinder friction identified by shell-manipulator identify-friction ({result.model}, {result.method}{runs})",
+        f"# friction identified by shell-manipulator identify-friction ({result.model}, {result.method}{runs})",
         f"# from {', '.join(result.data.get('sessions', [])) or 'the record'}: mean |error| "
         f"{result.mean_abs_error_N:.4g} {unit}, RMSE {result.rmse_N:.4g} {unit}; rig terms {new.force_balance.rig_terms}",
     ]
