@@ -151,10 +151,14 @@ def check_unit(task: UnitTask) -> dict:
     records = [*run.final.evaluation.records(FIT), *run.final.evaluation.records(HOLDOUT)]
     base_records = [*run.base.evaluation.records(FIT), *run.base.evaluation.records(HOLDOUT)]
     _, r_after, _ = records_residual(sm, records)
-    _, r_before, _ = records_residual(sm, base_records)
+    t_before, r_before, x_before = records_residual(sm, base_records)
     after = float(np.sqrt(np.mean(r_after * r_after)))
     keep = thin(r_before.size)
-    out["trace"]["reading"] = (r_before - r_after)[keep].tolist()      # what the effect predicts of the residual
+    # the residual the effect was fitted to (the baseline's, calibrated to the unit for a structure difference)
+    # and what the effect predicts of it
+    out["trace"] = {"t": t_before[keep].tolist(), "residual": r_before[keep].tolist(),
+                    "position": x_before[keep].tolist(), "reading": (r_before - r_after)[keep].tolist(),
+                    "calibrated": calibrate}
     target = task.threshold if calibrate else max(task.threshold, SPREAD_MARGIN * own.rms)
     explained = after <= target
     far = ratio >= SURE_RATIO

@@ -66,7 +66,9 @@ def write_figures(folder: Path, baseline, findings: list[dict]) -> list[Path]:
         t, r = np.asarray(trace["t"]), np.asarray(trace["residual"])
         fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=False)
         ax = axes[0]
-        ax.plot(t, r, ".", ms=1, color="0.3", label="residual against the baseline")
+        what = ("residual against the baseline calibrated to the unit" if trace.get("calibrated") else
+                "residual against the baseline")
+        ax.plot(t, r, ".", ms=1, color="0.3", label=what)
         if trace["reading"]:
             ax.plot(t, np.asarray(trace["reading"]), ".", ms=1, color="C3", label=f"effect: {f['effect']['label']}")
         band = baseline.threshold
