@@ -19,5 +19,6 @@ BENCHMARKS: dict[str, str] = {
     "refine_open_world": "shell_manipulator_sim.benchmarks.refine_open_world",
     "diagnose_fleet": "shell_manipulator_sim.benchmarks.diagnose_fleet",
 }
-# run only when named (tens of minutes on two cores): `python -m shell_manipulator_sim.benchmarks refine_open_world`
-LONG = ("refine_open_world",)
+# run only when named (tens of minutes on two cores): `python -m shell_manipulator_sim.benchmarks refine_open_world`;
+# diagnose_fleet: a few minutes on two idle cores, 11-15 on a shared machine
+LONG = ("refine_open_world", "diagnose_fleet")
