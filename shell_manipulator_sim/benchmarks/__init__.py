@@ -20,5 +20,5 @@ BENCHMARKS: dict[str, str] = {
     "diagnose_fleet": "shell_manipulator_sim.benchmarks.diagnose_fleet",
 }
 # run only when named (tens of minutes on two cores): `python -m shell_manipulator_sim.benchmarks refine_open_world`;
-# diagnose_fleet: a few minutes on two idle cores, 11-15 on a shared machine
+# diagnose_fleet: 212 s of CPU (8-11 min wall on a shared two-core machine)
 LONG = ("refine_open_world", "diagnose_fleet")
