@@ -14,6 +14,10 @@ true(t) = (measured(t + delay) - offset) / scale, for positions (then v, a alike
 
 The friction states do not depend on M (it scales the output only), so F_raw is computed once per motion
 and friction parameter set and cached; fitting a friction extension costs a multiplication per sample.
+
+This module holds the model (construction, candidates, prediction); the session's data (records, the
+conditioning of identify/compared.py, the settings line) are in friction_data.py, what the open world's sources
+ask of a session (parameter space, law ladder, residual model, noise floor) in friction_sources.py.
 """
 from __future__ import annotations
 
@@ -21,26 +25,27 @@ import dataclasses
 import math
 from collections import OrderedDict
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from ..errors import DataError
 from ..identify.batch import PreparedInputs, prepare_inputs, simulate_force
-from ..identify.conditioning import lowpass
-from ..identify.data import IdentificationData, condition, required_signals
+from ..identify.compared import MIN_COMPARED_SHARE, compared_speed, steep_speed  # noqa: F401 (refine's names)
+from ..identify.data import required_signals
 from ..identify.problem import (AREA_ROD_ERROR, AREA_RODLESS_ERROR, BALANCE_TERMS, DEFAULT_BOUNDS, LINEAR_PARAMETERS,
                                 MASS, MODEL_PARAMETERS, OFFSET, STIFFNESS)
-from ..identify.names import speed_text
 from ..identify.rig_terms import RigTerms
+from ..measure.transforms import to_measured, to_true, transforms
 from ..model import friction as fr
 from ..model.extensions import extension_parameter
 from ..rig.sensors import NEUTRAL
-from .effects import CATALOGUE, RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, extended_params, \
-    model_effects
-from ..measure.transforms import to_measured, to_true, transforms
-from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, read_source, source_name
+from .effects import CATALOGUE, RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, \
+    extended_params, model_effects
+# the session's data and the sources' side live in their own modules; their names stay importable from here
+from .friction_data import (FrictionRecord, SessionSettings, conditioned, conditioning_for,  # noqa: F401
+                            feasible_friction, load_record, multiplier_series, replace_params_model)
+from .friction_sources import FrictionSources, fr_unit, friction_family  # noqa: F401
+from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, source_name
 from ..model.gear_mesh import mesh_ripple
 
 SIGNAL = "cylinder_friction"         # the compared signal of a linear bench (a rotary one: actuator_friction)
@@ -56,152 +61,7 @@ EXTENSION_SLOTS = {"direction_asymmetric_friction": fr.NEGATIVE_SCALE, "position
                    "friction_drift": fr.DRIFT_RATE, "constant_force_offset": -1}
 
 
-@numba.njit(cache=True)
-def multiplier_series(v, x, t, p_A, p_B, fp):
-    """model/friction.py's force_multiplier at every sample."""
-    out = np.empty(v.size)
-    for k in range(v.size):
-        out[k] = fr.force_multiplier(v[k], x[k], t[k], p_A[k], p_B[k], fp)
-    return out
-
-
-@dataclass
-class FrictionRecord:
-    """One conditioned bag and the samples of it that are fitted / held out."""
-
-    name: str
-    data: IdentificationData
-    elapsed: np.ndarray                 # t - first stamp of the bag
-    forces: dict[str, np.ndarray]       # conditioned measured forces (drive_force, external_force)
-    masks: dict[str, np.ndarray]        # part -> bool mask (within the matching points)
-    raw: dict | None = None             # the recorded signals (io.bags.Series) before conditioning
-
-
-def replace_params_model(params, model: str):
-    from ..params import replace_params
-
-    return params if params.friction.model == model else replace_params(params, {"friction.model": model})
-
-
-def _conditioned_force(signal, t: np.ndarray, terms: RigTerms) -> np.ndarray:
-    """A measured force on the uniform grid, filtered as identify/data.py's `condition` filters forces."""
-    tt, idx = np.unique(signal.t, return_index=True)
-    values = np.interp(t, tt, signal.values[idx])
-    c = terms.conditioning
-    return lowpass(values, 1.0 / float(t[1] - t[0]), c.cutoff, c.order) if c.filter_forces else values
-
-
-def load_record(bag, terms: RigTerms, rate: float | None = None) -> tuple[IdentificationData, dict, float, dict]:
-    """(conditioned data, conditioned measured forces, first stamp, recorded signals) of a session; `rate`: the
-    grid rate (several sessions share the first one's)."""
-    signals = read_source(bag, required_signals(terms), required=True)
-    data, forces = conditioned(signals, terms, source_name(bag), rate)
-    start = min(float(s.t[0]) for s in signals.values())
-    return data, forces, start, signals
-
-
-def conditioned(signals: Mapping, terms: RigTerms, name: str, rate: float | None = None
-                ) -> tuple[IdentificationData, dict]:
-    """The conditioned data and measured forces of recorded signals (identify/data.py's `condition`)."""
-    data = condition(signals, terms, name, rate=rate)
-    forces = {key: _conditioned_force(signals[key], data.t, terms)
-              for key, gain in terms.measured_forces.items() if gain != 0.0}
-    return data, forces
-
-
-MIN_COMPARED_SHARE = 0.25     # the compared speed window keeps at least this share of the matching points
-
-
-def steep_speed(params) -> float:
-    """Below this speed the friction model's force is a steep function of the velocity: the Stribeck term
-    above 2 % of its height (for coulomb_viscous the smooth sign below 98 %)."""
-    f = params.friction
-    if f.model == "coulomb_viscous":
-        return math.atanh(0.98) * f.dwell_velocity
-    shape = f.zeta if f.zeta_reading == "stribeck_exponent" else fr.FIXED_STRIBECK_EXPONENT
-    return f.v_str * math.log(50.0) ** (1.0 / shape)
-
-
-def compared_speed(params, terms: RigTerms, datasets=(), noise: float | None = None,
-                   model_range: bool = True) -> tuple[float, str]:
-    """Slowest compared speed and why. Above the conditioning's near-rest speed, above the steep part of the
-    friction model's velocity dependence (slower, the predicted force is a steep function of the velocity, so
-    the conditioned velocity's small errors dominate the residual whatever the effect; on the emulated bench
-    they alone would look like a 0.7 ms sensor delay), and above SIGN_NOISE_FACTOR deviations of the sessions'
-    own velocity noise (where the direction of motion is known) -- but never so high that fewer than
-    MIN_COMPARED_SHARE of the matching points remain (a model whose steep range covers the session's speeds).
-    `model_range` False: the parameter file's friction is another rig's, its Stribeck range says nothing here."""
-    from ..identify.least_squares import SIGN_NOISE_FACTOR
-
-    candidates = {"the conditioning's near-rest speed": terms.conditioning.dwell_speed}
-    if model_range:
-        candidates[f"the {params.friction.model} model's steep low-speed range"] = steep_speed(params)
-    if noise is not None:
-        candidates[f"{SIGN_NOISE_FACTOR:g} x the velocity noise {speed_text(noise, terms.motion)}"] = \
-            SIGN_NOISE_FACTOR * noise
-    why, speed = max(candidates.items(), key=lambda kv: kv[1])
-    speeds = np.concatenate([np.abs(d.v[d.match]) for d in datasets]) if datasets else np.zeros(0)
-    if speeds.size:
-        share = float(np.mean(speeds >= speed))
-        if share < MIN_COMPARED_SHARE:
-            capped = float(np.quantile(speeds, 1.0 - MIN_COMPARED_SHARE))
-            why = (f"{why} ({speed_text(speed, terms.motion)}) would leave {100 * share:.2g} % of the matching "
-                   f"points: lowered to their {100 * (1 - MIN_COMPARED_SHARE):g}th speed percentile")
-            speed = capped
-        else:
-            why = f"{why}; {100 * share:.3g} % of the matching points"
-    return float(speed), why
-
-
-def feasible_friction(values: Mapping[str, float], params) -> dict[str, float]:
-    """Friction values the parameter file accepts: K_f v_b^e kept below 0.95 (the steady film thickness is
-    dimensionless and < 1; params.Friction.validate) by lowering K_f, so a calibration may roam its bounds."""
-    out = dict(values)
-    if {"K_f", "v_b", "zeta"} & set(out):
-        f = params.friction
-        K_f, v_b = out.get("K_f", f.K_f), out.get("v_b", f.v_b)
-        exponent = out.get("zeta", f.zeta) if f.zeta_reading == "film_exponent" else fr.FILM_EXPONENT
-        limit = 0.95 / v_b ** exponent
-        if K_f > limit:
-            out["K_f"] = limit
-    return out
-
-
-@dataclass
-class SessionSettings:
-    """What a friction refine uses and why (the line printed at the start of a run)."""
-
-    model: str
-    model_reason: str
-    rig_terms: str
-    rig_terms_reason: str
-    calibrate: bool
-    calibrate_reason: str
-    min_speed: float
-    speed_reason: str
-    offsets: str
-    offsets_reason: str
-    reference_pressure: float | None
-    reference_reason: str
-    balance: dict[str, float]
-    motion: str = "linear"
-
-    def line(self) -> str:
-        parts = [f"model {self.model} ({self.model_reason})", f"rig terms {self.rig_terms} ({self.rig_terms_reason})",
-                 f"{'calibrated to the fit sessions' if self.calibrate else 'not calibrated'} ({self.calibrate_reason})",
-                 f"compared speeds >= {speed_text(self.min_speed, self.motion)} ({self.speed_reason})"]
-        if self.offsets == "per_session":
-            parts.append(f"one offset per session ({self.offsets_reason})")
-        if self.reference_pressure is not None:
-            parts.append(f"pressure effect referred to p_A + p_B = {self.reference_pressure / 1e5:.4g} bar "
-                         f"({self.reference_reason})")
-        return "; ".join(parts)
-
-    def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-
-class FrictionSessionModel(SessionModel):
+class FrictionSessionModel(FrictionSources, SessionModel):
     def __init__(self, params, terms: RigTerms, fit_bags: list, holdout_bags: list, split: float,
                  calibrate: bool | None = False, model: str | None = None, min_speed: float | None = None,
                  progress=None, rig_terms_name: str = "", rig_terms_reason: str = "", offsets: str | None = None):
@@ -213,7 +73,7 @@ class FrictionSessionModel(SessionModel):
 
         names_fit = [source_name(b) for b in fit_bags]
         names_hold = [source_name(b) for b in holdout_bags]
-        source = "sessions" if holdout_bags else f"time split at {split:g}"
+        source = "sessions" if holdout_bags else "whole sessions" if split is None else f"time split at {split:g}"
         # the compared signal: the friction force (torque, on a rotary bench) of the force balance
         self.signal = terms.units["friction_signal"]
         super().__init__(FRICTION, (self.signal,), {self.signal: terms.units["force"]}, names_fit,
@@ -251,18 +111,25 @@ class FrictionSessionModel(SessionModel):
         self.balance = {name: float(terms.balance_term(name).value) for name in BALANCE_TERMS}
         if own:
             self.balance.update({k: float(v) for k, v in params.force_balance.values.items()})
+        # one conditioning and one speed window with identify-friction and compare (identify/compared.py)
+        self.differentiator, conditioning_reason = conditioning_for(params, terms, model, own)
         loaded = []
         for bag in [*fit_bags, *holdout_bags]:      # one grid rate for all (the first session's)
-            loaded.append((bag, *load_record(bag, terms, 1.0 / loaded[0][1].dt if loaded else None)))
+            rate = 1.0 / loaded[0][1].dt if loaded else None
+            loaded.append((bag, *load_record(bag, terms, rate, self.differentiator)))
             if progress:
                 progress()
         fit_data = [d for _, d, *_ in loaded[:len(fit_bags)]]
-        noise = float(np.median([data_velocity_noise(d, terms) for d in fit_data]))
-        if min_speed is None:
-            self.min_speed, speed_reason = compared_speed(params, terms, fit_data, noise, model_range=own)
-        else:
-            self.min_speed, speed_reason = float(min_speed), "--min-speed"
         pooled = pool(fit_data)
+        noise = data_velocity_noise(pooled, terms)
+        stated_speed = params.force_balance.min_speed if own and model == params.friction.model else 0.0
+        if min_speed is not None:
+            self.min_speed, speed_reason = float(min_speed), "--min-speed"
+        elif stated_speed > 0.0:
+            self.min_speed = float(stated_speed)
+            speed_reason = "the identification's compared speed (force_balance.min_speed)"
+        else:
+            self.min_speed, speed_reason = compared_speed(params, terms, fit_data, noise, model_range=own)
         self.offsets, offsets_reason = resolve_offsets(pooled, terms, params, offsets)
         offsets_reason = offsets_reason.removeprefix(f"offsets: {self.offsets} (").removesuffix(")")
         self.records: list[FrictionRecord] = []
@@ -301,7 +168,7 @@ class FrictionSessionModel(SessionModel):
         self.settings = SessionSettings(model, model_reason, label, rig_terms_reason or "given", bool(calibrate),
                                         calibrate_reason, self.min_speed, speed_reason, self.offsets, offsets_reason,
                                         self.reference_pressure, reference_reason, dict(self.balance),
-                                        terms.motion)
+                                        terms.motion, self.differentiator, conditioning_reason)
         if calibrate:
             self._calibration(terms, model, pooled, noise, own)
         self.notes.append(f"compared: matching points with |v| >= {self.min_speed:g} {terms.units['speed']} "
@@ -370,6 +237,9 @@ class FrictionSessionModel(SessionModel):
             start[name] = dims[-1].neutral
         self.calibration_dimensions = dims
         self.calibration_start = start
+        # what the parameter file says (before any data-driven start): the report says how far calibration moves
+        self.calibration_file_values = {d.key: float(getattr(self.params.friction, d.key)) if d.key in current
+                                        else float(self.balance[d.key]) for d in dims}
 
     def _linear_start(self, pooled, noise: float) -> dict[str, float]:
         """F_c, k2 (and F_s = 1.3 F_c) of a least-squares Coulomb + viscous fit of the pooled fit sessions."""
@@ -676,288 +546,10 @@ class FrictionSessionModel(SessionModel):
                 "rig_terms": self.settings.rig_terms,
                 "values": {k: v for k, v in self.balance_values(calibration).items() if k in self.balance_names()},
                 "session_offsets": {session_label(k): v for k, v in own.items()},
-                "sessions": [session_label(n) for n in self.fit_names]}
+                "sessions": [session_label(n) for n in self.fit_names],
+                # how refine conditioned and compared: compare --params and a later refine do the same
+                "differentiator": self.differentiator, "min_speed": float(self.min_speed)}
         return extended_params(self.params, effects, overrides)
 
     def balance_values(self, calibration: Mapping[str, float]) -> dict[str, float]:
         return {k: float(calibration.get(k, v)) for k, v in self.balance.items()}
-
-    # ---- the open world: parameters, structure, a residual model, the noise floor (refine/sources, adequacy) ---
-    def _force_scale(self) -> float:
-        """RMS of the measured friction force on the compared fit samples (the scale of force-like terms)."""
-        values = [(rec.data.known_force - self.balance[MASS] * (rec.data.a + rec.data.gravity_factor))[rec.masks[p]]
-                  for rec in self.records for p in rec.masks if p == FIT]
-        x = np.concatenate(values) if values else np.zeros(1)
-        return float(np.sqrt(np.mean(x * x))) or 1.0
-
-    def _stroke(self) -> float:
-        return max(float(np.ptp(rec.data.x)) for rec in self.records) or 1.0
-
-    def parameter_space(self) -> list:
-        """The friction law's parameters (those not calibrated) and the force-balance rig terms."""
-        from .sources.parameters import rig_file_specs, spec_for
-
-        calibrated = {d.key for d in self.calibration_dimensions}
-        keys = [f"friction.{n}" for n in MODEL_PARAMETERS[self.model] if n not in calibrated]
-        if self.params.effects.pressure_factor:
-            keys.append("friction.pressure_coefficient")
-        specs = rig_file_specs(self.params, keys, {}, friction_family)
-        force, stroke = self._force_scale(), self._stroke()
-        t = self.terms
-        terms = []
-        if MASS not in calibrated:
-            terms.append(("moving_mass", t.moving_mass.value, "kg", "moving mass", None))
-        # (the offset F_0 and an inclination, m g sin alpha, add a constant force: the catalogue's
-        # constant_force_offset is that candidate already, with its own sign convention and bounds)
-        if STIFFNESS not in calibrated:
-            terms.append(("position_stiffness", t.position_stiffness.value, "N/m",
-                          "spring-like force along the stroke k_x", force / stroke))
-        # the gains of the recorded force components (areas, measured-force gains); not when one component is
-        # the whole force: its gain is then the unit of the compared force, and with the rest calibrated a gain
-        # below 1 shrinks every residual alike (the catalogue's sensor_scale predicts such a gain forward)
-        gains = []
-        if t.uses_rodless_pressure:
-            gains.append(("area_rodless", t.area_rodless, "m^2", "effective rodless area A_A", None))
-        if t.uses_rod_pressure:
-            gains.append(("area_rod", t.area_rod, "m^2", "effective rod-side area A_B", None))
-        for name, gain in t.measured_forces.items():
-            if gain != 0.0:
-                gains.append((f"measured_forces.{name}", gain, "1", f"gain of the measured {name}", None))
-        if len(gains) > 1:
-            terms += gains
-        for name, value, unit, title, scale in terms:
-            spec = spec_for(RIG_TERMS + name, value, unit, f"{title} (rig terms)", "force balance (rig terms)",
-                            scale)
-            if spec is not None:
-                specs.append(spec)
-        return specs
-
-    def unscreened(self) -> list[str]:
-        calibrated = [d.key for d in self.calibration_dimensions]
-        out = ["the rest of the rig file (a friction session's force balance holds only the friction law and the "
-               "rig terms)", "friction.dwell_velocity, reference_pressure_sum (regularisation, a reference)",
-               "rig_terms.offset, inclination (a constant force: the catalogue's constant_force_offset)"]
-        components = int(self.terms.uses_rodless_pressure) + int(self.terms.uses_rod_pressure) + \
-            sum(1 for g in self.terms.measured_forces.values() if g != 0.0)
-        if components == 1:
-            out.append("the gain of the one recorded force component (the unit of the compared force; the "
-                       "catalogue's sensor_scale predicts a gain error forward)")
-        if calibrated:
-            out.append(f"{', '.join(calibrated)} (calibrated with every candidate)")
-        return out
-
-    def blind_spot_hint(self, family: str) -> str:
-        if family in ("lubricant film", "presliding (bristles)", "friction levels (Coulomb, Stribeck)"):
-            return (f"the compared samples are sliding (|v| >= {self.min_speed:g} m/s), where it changes little; "
-                    f"lower --min-speed or record slower motion and dwells of other lengths")
-        return ""
-
-    def structure_options(self):
-        """The richer friction laws above the current one (their extra parameters fitted from the rig file's
-        values), and for lugre_film the other film form, the other zeta reading and a quasi-static film."""
-        from ..model.friction import MODELS
-        from .sources.structure import StructureOption
-
-        ladder = tuple(reversed(MODELS))          # coulomb_viscous, stribeck, lugre, lugre_film
-        bounds = dict(DEFAULT_BOUNDS)
-        bounds.update({k: tuple(v) for k, v in self.terms.bounds.items()})
-        first = ("F_s", "v_str", "T_c", "k0", "k1", "zeta", "K_f", "v_b", "tau_hp", "tau_hn", "tau_h0")
-        f = self.params.friction
-        options = []
-        for richer in ladder[ladder.index(self.model) + 1:]:
-            extra = [n for n in MODEL_PARAMETERS[richer] if n not in MODEL_PARAMETERS[self.model]]
-            extra.sort(key=lambda n: first.index(n) if n in first else len(first))
-            dims = []
-            for n in extra:
-                lower, upper = (float(b) for b in bounds[n])
-                dims.append(Dimension(f"friction.{n}", lower, upper, min(max(float(getattr(f, n)), lower), upper),
-                                      n not in LINEAR_PARAMETERS and lower > 0.0))
-            units = tuple((d.key, fr_unit(d.key)) for d in dims)
-            options.append(StructureOption(f"friction.model={richer}", f"friction law {self.model} -> {richer} "
-                                           f"(+ {', '.join(extra)} fitted)", (("friction.model", richer),),
-                                           tuple(dims), units))
-        if self.model == "lugre_film":
-            other = "B" if f.film_form == "A" else "A"
-            options.append(StructureOption(f"friction.film_form={other}", f"film form {f.film_form} -> {other}",
-                                           (("friction.film_form", other),)))
-            reading = "film_exponent" if f.zeta_reading == "stribeck_exponent" else "stribeck_exponent"
-            options.append(StructureOption(f"friction.zeta_reading={reading}",
-                                           f"zeta read as the {reading.replace('_', ' ')}",
-                                           (("friction.zeta_reading", reading),)))
-            if self.params.effects.film_dynamics:
-                options.append(StructureOption("effects.film_dynamics=false", "quasi-static lubricant film",
-                                               (("effects.film_dynamics", False),)))
-        return options, []
-
-    def regressor_library(self):
-        """Named regressors of the friction residual. Not the recorded force components themselves (pressures,
-        measured forces) nor the model's friction force: together they rebuild the measured force, its noise
-        included, and the residual exactly, naming nothing. (Area and gain errors are the parameter source's
-        rig_terms.area_* and measured_forces.*; the acceleration stays, for the mass, its noise being small.)"""
-        from .sources.residual_model import Term
-
-        f_c = max(float(self.params.friction.F_c), 1e-9)
-        out = [
-            Term("1", "constant", "N", "a constant force (rig_terms.offset, constant_force_offset)",
-                 RIG_TERMS + "offset", "F_0 {v:+.4g} N"),
-            Term("a", "acceleration", "kg", "moving mass error (rig_terms.moving_mass)", RIG_TERMS + "moving_mass",
-                 "moving mass {v:+.4g} kg"),
-            Term("v", "velocity", "N*s/m", "viscous coefficient (friction.k2)", "friction.k2", "k2 {v:+.4g} N s/m"),
-            Term("sign(v)", "direction", "N", "Coulomb level (friction.F_c)", "friction.F_c", "F_c {v:+.4g} N"),
-            Term("S(v) sign(v)", "Stribeck shape exp(-(|v|/v_str)^zeta) sign(v)", "N",
-                 "Stribeck height (friction.F_s)", "friction.F_s", "F_s - F_c {v:+.4g} N"),
-            Term("x", "position", "N/m", "spring-like force along the stroke (rig_terms.position_stiffness)",
-                 RIG_TERMS + "position_stiffness", "k_x {v:+.4g} N/m"),
-            Term("x sign(v)", "position x direction", "N/m", "position-dependent friction "
-                 "(position_dependent_friction)", "", "gradient about {v:+.4g} 1/m", 1.0 / f_c),
-
-            Term("t sign(v)", "elapsed time x direction", "N/s", "friction drift (friction_drift)", "",
-                 "rate about {v:+.4g} 1/s", 1.0 / f_c),
-            Term("dF_model/dt", "rate of the model's friction force", "s", "a time shift of the force balance "
-                 "against the motion (sensor_delay)", "", "shift {v:+.4g} s"),
-            Term("|v| v", "velocity squared", "N*s^2/m^2"),
-            Term("v^3", "velocity cubed", "N*s^3/m^3"),
-            Term("x^2", "position squared", "N/m^2"),
-            Term("a sign(v)", "acceleration x direction", "kg"),
-        ]
-        if self.terms.uses_rodless_pressure or self.terms.uses_rod_pressure:
-            out.append(Term("p_sum sign(v)", "(p_A + p_B - reference) x direction", "N/Pa", "pressure-dependent "
-                            "friction (pressure_dependent_friction)", "", "coefficient about {v:+.4g} 1/Pa", 1.0 / f_c))
-        return out
-
-    def _regressor_arrays(self, index: int) -> dict[str, np.ndarray]:
-        """The library's regressors over the whole record (cached): data and the base model's friction."""
-        cache = self.__dict__.setdefault("_regressor_cache", {})
-        if index in cache:
-            return cache[index]
-        rec = self.records[index]
-        d = rec.data
-        f = self.params.friction
-        sign = np.sign(d.v)
-        shape = f.zeta if f.zeta_reading == "stribeck_exponent" else fr.FIXED_STRIBECK_EXPONENT
-        stribeck = np.exp(-(np.abs(d.v) / f.v_str) ** shape) * sign
-        fp_full, _ = self._vectors((), self.calibration_start)
-        raw = self._raw_force(rec, index, self._raw_vector(fp_full), d.x, d.v, d.a, ())
-        model = raw * multiplier_series(np.ascontiguousarray(d.v), np.ascontiguousarray(d.x),
-                                        np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(d.p_A),
-                                        np.ascontiguousarray(d.p_B), fp_full)
-        dt = d.dt
-        out = {"1": np.ones_like(d.v), "a": d.a, "v": d.v, "sign(v)": sign, "S(v) sign(v)": stribeck, "x": d.x,
-               "x sign(v)": d.x * sign,
-               "t sign(v)": rec.elapsed * sign, "dF_model/dt": np.gradient(model, dt),
-               "|v| v": np.abs(d.v) * d.v, "v^3": d.v ** 3, "x^2": d.x ** 2, "a sign(v)": d.a * sign}
-        if self.terms.uses_rodless_pressure or self.terms.uses_rod_pressure:
-            out["p_sum sign(v)"] = (d.p_A + d.p_B - f.reference_pressure_sum) * sign
-        cache[index] = out
-        return out
-
-    def regressors(self, part: str, state=None) -> dict[str, np.ndarray]:
-        """The library's regressors on the compared samples of `part`, records concatenated."""
-        parts: dict[str, list[np.ndarray]] = {}
-        for index, rec in enumerate(self.records):
-            if part not in rec.masks:
-                continue
-            for name, values in self._regressor_arrays(index).items():
-                parts.setdefault(name, []).append(values[rec.masks[part]])
-        return {k: np.concatenate(v) for k, v in parts.items()}
-
-    def _base_residual(self, index: int, data: IdentificationData, forces: dict) -> np.ndarray:
-        """measured - predicted friction of the base model (no effects, starting calibration) over a record."""
-        rec = self.records[index]
-        fp_full, force_offset = self._vectors((), self.calibration_start)
-        fp_raw = self._raw_vector(fp_full)
-        inputs = prepare_inputs(data, fp_raw)
-        raw = simulate_force(fp_raw, inputs)
-        mult = multiplier_series(np.ascontiguousarray(data.v), np.ascontiguousarray(data.x),
-                                 np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(data.p_A),
-                                 np.ascontiguousarray(data.p_B), fp_full)
-        b = {k: float(self.calibration_start.get(k, v)) for k, v in self.balance.items()}
-        # (the known force of `condition` already holds the measured forces with their gains)
-        measured = data.known_force - b[MASS] * (data.a + data.gravity_factor) - b[OFFSET] - b[STIFFNESS] * data.x
-        return measured - (mult * raw - force_offset)
-
-    def noise_floors(self) -> dict:
-        """{part: {signal: NoiseFloor}}: a replay of the conditioning, the force balance and the friction model
-        with white noise of each recorded channel's own noise level (compare/noise_floor.py) added."""
-        cached = self.__dict__.get("_floors")
-        if cached is not None:
-            return cached
-        from ..compare.noise_floor import NoiseFloor, effective_fraction, replay_floor, white_noise_std
-        from ..io.bags import Series
-
-        samples: dict[str, list[np.ndarray]] = {}
-        sources: dict[str, float] = {}
-        for index, rec in enumerate(self.records):
-            if not rec.raw:
-                continue
-            raw = rec.raw
-            stds = {k: white_noise_std(s.values) for k, s in raw.items()}
-            for k, v in stds.items():
-                sources[k] = max(sources.get(k, 0.0), float(v)) if math.isfinite(v) else sources.get(k, 0.0)
-            union = np.zeros(rec.data.t.size, dtype=bool)
-            for mask in rec.masks.values():
-                union |= mask
-
-            def pipeline(values, rec=rec, index=index):
-                signals = {k: Series(raw[k].t, values[k], raw[k].unit, raw[k].topic) for k in raw}
-                data, forces = conditioned(signals, self.terms, rec.name, 1.0 / rec.data.dt)
-                return self._base_residual(index, data, forces)[union]
-
-            base = self._base_residual(index, rec.data, rec.forces)[union]
-            _, sample = replay_floor(pipeline, {k: s.values for k, s in raw.items()}, stds, seed=7 + index,
-                                     baseline=base)
-            full = np.full(rec.data.t.size, np.nan)
-            full[union] = sample
-            for part, mask in rec.masks.items():
-                samples.setdefault(part, []).append(full[mask])
-        floors = {}
-        for part in (FIT, HOLDOUT):
-            parts = [p[np.isfinite(p)] for p in samples.get(part, [])]
-            parts = [p for p in parts if p.size]
-            if not parts:
-                floors[part] = {self.signal: NoiseFloor(math.nan, "none")}
-                continue
-            x = np.concatenate(parts)
-            eff = float(np.average([effective_fraction(p) for p in parts], weights=[p.size for p in parts]))
-            floors[part] = {self.signal: NoiseFloor(float(np.sqrt(np.mean(x * x))), "replay", eff, dict(sources),
-                                               int(x.size))}
-        self._floors = floors
-        return floors
-
-    def excitation(self) -> dict[str, dict[str, float]]:
-        """Per session: what its motion covers (to tell a held-out session of another profile)."""
-        out = {}
-        for rec in self.records:
-            d = rec.data
-            speed = np.abs(d.v[d.match])
-            out[rec.name] = {"duration_s": float(d.t[-1] - d.t[0]), "speed_p50": float(np.quantile(speed, 0.5)),
-                             "speed_p90": float(np.quantile(speed, 0.9)), "speed_max": float(speed.max()),
-                             "position_range_m": float(np.ptp(d.x)),
-                             "rest_share": float(np.mean(speed < self.terms.conditioning.dwell_speed))}
-        return out
-
-
-FRICTION_FAMILIES = {
-    "F_c": "friction levels (Coulomb, Stribeck)", "F_s": "friction levels (Coulomb, Stribeck)",
-    "v_str": "friction levels (Coulomb, Stribeck)", "zeta": "friction levels (Coulomb, Stribeck)",
-    "k2": "viscous friction", "T_c": "viscous friction", "k0": "presliding (bristles)",
-    "k1": "presliding (bristles)", "K_f": "lubricant film", "v_b": "lubricant film", "tau_hp": "lubricant film",
-    "tau_hn": "lubricant film", "tau_h0": "lubricant film", "pressure_coefficient": "pressure factor",
-}
-
-
-def friction_family(key: str) -> str:
-    return FRICTION_FAMILIES.get(key.rsplit(".", 1)[-1], "friction")
-
-
-def fr_unit(key: str) -> str:
-    """The unit of a friction parameter (friction.<name>) from the rig file's spec."""
-    import dataclasses
-
-    from ..params import Friction
-
-    name = key.rsplit(".", 1)[-1]
-    for f in dataclasses.fields(Friction):
-        if f.name == name:
-            return f.metadata.get("unit", "")
-    return ""
