@@ -34,6 +34,10 @@ PARAMETER_Z = 5.0            # a parameter beyond this many healthy spreads from
 SPREAD_FLOOR = 0.02          # the spread of a parameter is at least this share of its level
 ONE_UNIT_SPREAD = 0.1        # one healthy unit: a stand-in spread of this share of each level
 PLOT_POINTS = 4000           # residual samples kept per unit for the figures
+# distances over speeds >= this x refine's slowest compared speed: closer to rest, at every reversal, the
+# conditioning's transients leave a few samples of tens of N m (0.1 % of them, 62 N m at the 99.9th percentile on
+# an emulated unit) that would make the RMS theirs (2.8 N m instead of 0.36 N m above 4x)
+SPEED_FACTOR = 4.0
 
 
 @dataclass
@@ -41,6 +45,7 @@ class Distance:
     rms: float
     count: int
     signal: str
+    min_speed: float = 0.0                                  # the slowest compared speed
     t: list[float] = field(default_factory=list)           # a thinned residual for the figures
     residual: list[float] = field(default_factory=list)
     position: list[float] = field(default_factory=list)
@@ -50,19 +55,24 @@ def thin(n: int) -> slice:
     return slice(None, None, max(1, int(math.ceil(n / PLOT_POINTS))))
 
 
-def records_residual(model, records) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t, residual, position) of a session model's records, concatenated; t runs on across sessions."""
+def records_residual(model, records, min_speed: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, residual, position) of a session model's records at speeds >= min_speed, concatenated; t runs on
+    across sessions."""
     signal = model.signals[0]
     t, r, x = [], [], []
     shift = 0.0
-    positions = {rec.name: rec for rec in getattr(model, "records", [])}
+    sources = {rec.name: rec for rec in getattr(model, "records", [])}
     for rec in records:
-        t.append(rec.time(signal) + shift)
-        r.append(rec.residual(signal))
+        src = sources.get(rec.name)
+        if src is None:
+            keep = np.ones(rec.t.size, dtype=bool)
+            x.append(np.full(rec.t.size, np.nan))
+        else:
+            keep = np.abs(np.interp(rec.t, src.elapsed, src.data.v)) >= min_speed
+            x.append(np.interp(rec.t, src.elapsed, src.data.x)[keep])
+        t.append(rec.time(signal)[keep] + shift)
+        r.append(rec.residual(signal)[keep])
         shift = float(t[-1][-1]) + 1.0 if t[-1].size else shift
-        src = positions.get(rec.name)
-        x.append(np.full(rec.t.size, np.nan) if src is None else
-                 np.interp(rec.t, src.elapsed, src.data.x))
     return np.concatenate(t), np.concatenate(r), np.concatenate(x)
 
 
@@ -80,10 +90,11 @@ def distance(bags, params, rig_terms: str, model: str | None = None) -> Distance
 
     sm = session_model(bags, params, rig_terms, model)
     records = [*sm.predict((), {}, FIT), *sm.predict((), {}, HOLDOUT)]
-    t, r, x = records_residual(sm, records)
+    min_speed = SPEED_FACTOR * float(getattr(sm, "min_speed", 0.0) or 0.0)
+    t, r, x = records_residual(sm, records, min_speed)
     keep = thin(r.size)
-    return Distance(float(np.sqrt(np.mean(r * r))), int(r.size), sm.signals[0], t[keep].tolist(), r[keep].tolist(),
-                    x[keep].tolist())
+    return Distance(float(np.sqrt(np.mean(r * r))), int(r.size), sm.signals[0], min_speed, t[keep].tolist(),
+                    r[keep].tolist(), x[keep].tolist())
 
 
 def identify_units(bags, rig_terms: str, params, model: str | None = None):

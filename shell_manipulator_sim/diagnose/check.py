@@ -130,7 +130,8 @@ def check_unit(task: UnitTask) -> dict:
         return out
     calibrate = structure > 1.0
     run = refine_sessions(list(task.bags), (), params, rig_path=task.params_path, rig_terms=task.rig_terms,
-                          max_effects=1, calibrate=calibrate, model=task.model, kind="friction")
+                          max_effects=1, calibrate=calibrate, model=task.model, kind="friction",
+                          min_speed=before.min_speed)
     result = run.result
     first = result.candidates
     out["candidates"] = [{"label": c["label"], "score": c["score"], "relative_holdout": c["relative_holdout"],
