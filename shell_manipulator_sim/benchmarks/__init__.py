@@ -21,5 +21,5 @@ BENCHMARKS: dict[str, str] = {
     "diagnose_fleet": "shell_manipulator_sim.benchmarks.diagnose_fleet",
 }
 # run only when named (tens of minutes on two cores): `python -m shell_manipulator_sim.benchmarks refine_open_world`;
-# diagnose_fleet: 212 s of CPU (8-11 min wall on a shared two-core machine)
+# diagnose_fleet: about 4 min of CPU (8-14 min wall on a shared two-core machine)
 LONG = ("refine_open_world", "diagnose_fleet")
