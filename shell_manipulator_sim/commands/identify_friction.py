@@ -92,7 +92,8 @@ def continued_balance(params, rig_terms: str) -> dict[str, float] | None:
 
 def run(args: argparse.Namespace) -> int:
     from ..identify.data import read_sessions
-    from ..identify.fit import attach_noise, differentiator_for, evaluate_on, identify_data, resolve_method
+    from ..identify.fit import attach_noise, describe_scope, differentiator_for, evaluate_on, identify_data, \
+        resolve_method
     from ..identify.rig_terms import load_rig_terms
     from ..parallel import case_mapper
     from ..params import load_params
@@ -117,11 +118,13 @@ def run(args: argparse.Namespace) -> int:
     if method == "ls" and (args.runs > 1 or args.dask):
         result.notes.append("least squares is one deterministic solve: --runs and --dask have no effect")
     attach_noise(result, problem, raw, labels, terms, data)
+    describe_scope(result, terms, args.bags)         # what the balance determines and cannot, unknown scales
     if args.validate:
         result.validation = evaluate_on(args.validate, terms, problem, result, params)
     truth_errors = None
     if args.truth:
         truth_errors = compare_with_truth(load_params(args.truth), problem, result)
+    refuse_if_nothing_identified(result, args.bags)      # after every input is checked, before any output
     figures = []
     with StagedOutputs() as staged:      # the parameter file and the figures appear together, or not at all
         if args.out:
@@ -144,6 +147,41 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_report(result, args, figures, truth_errors)
     return 0
+
+
+def session_kinds(bags) -> str:
+    """What kind of session each bag is (refine's reading of its topics), for a refusal's message."""
+    from ..refine.session import LUFFING, detect_kind
+
+    kinds = {str(b): detect_kind(b) for b in bags}
+    luffing = [b for b, k in kinds.items() if k == LUFFING]
+    if luffing:
+        return (f"{', '.join(luffing)} {'is a luffing session' if len(luffing) == 1 else 'are luffing sessions'} "
+                f"(hub_angle recorded), not a friction session")
+    return "a friction session without the excitation the friction acts in"
+
+
+def flagged_parameters(result) -> dict[str, str]:
+    """Parameter -> why it is not identified (or at a bound of its search range)."""
+    flagged = dict(result.identifiability)
+    for name in result.at_bounds:
+        flagged.setdefault(name, "at a bound of its search range")
+    return flagged
+
+
+def refuse_if_nothing_identified(result, bags) -> None:
+    """No friction parameter identified: nothing to hand on (one line, exit 2, no file)."""
+    from ..errors import UserError
+    from ..model.friction import FRICTION_PARAMETER_NAMES
+
+    flagged = flagged_parameters(result)
+    friction = [n for n in result.free if n in FRICTION_PARAMETER_NAMES]
+    if friction and all(n in flagged for n in friction):
+        raise UserError(f"identify-friction: nothing identified ({len(friction)} of {len(friction)} friction "
+                        f"parameters not identified or at a bound, e.g. {friction[0]}: {flagged[friction[0]]}): "
+                        f"{session_kinds(bags)}; it needs a friction session: the actuator's position with its "
+                        f"chamber pressures (or a measured force) moved both ways at several speeds (emulate "
+                        f"--session friction_id); refine BAG compares a luffing session with the model")
 
 
 def compare_with_truth(truth_params, problem, result) -> dict[str, float]:
@@ -208,7 +246,14 @@ def _print_report(result, args, figures, truth_errors=None) -> None:
                 print(f"validation {line}")
     for note in result.notes:
         print(f"note: {note}")
+    flagged = flagged_parameters(result)
+    identified = [n for n in result.free if n not in flagged]
+    print(f"identified: {', '.join(identified) or 'nothing'}" +
+          (f"; not identified: {'; '.join(f'{n} ({why})' for n, why in flagged.items())}" if flagged else "") +
+          (f"; relative units ({', '.join(result.data['relative_signals'])} of unknown scale)"
+           if result.data.get("relative_signals") else ""))
     if args.out:
-        print(f"wrote {args.out}")
+        print(f"wrote {args.out}" + (f" (with {len(flagged)} parameter(s) flagged as not identified)" if flagged
+                                     else ""))
     for f in figures:
         print(f"wrote {f}")

@@ -39,19 +39,21 @@ from ..measure.transforms import to_measured, to_true, transforms
 from ..model import friction as fr
 from ..model.extensions import extension_parameter
 from ..rig.sensors import NEUTRAL
-from .effects import RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, extended_params, \
-    model_effects
+from .effects import CATALOGUE, RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, \
+    extended_params, model_effects
 # the session's data and the sources' side live in their own modules; their names stay importable from here
 from .friction_data import (FrictionRecord, SessionSettings, conditioned, conditioning_for,  # noqa: F401
                             feasible_friction, load_record, multiplier_series, replace_params_model)
 from .friction_sources import FrictionSources, fr_unit, friction_family  # noqa: F401
 from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, source_name
+from ..model.gear_mesh import mesh_ripple
 
 SIGNAL = "cylinder_friction"         # the compared signal of a linear bench (a rotary one: actuator_friction)
 FRICTION_EXTENSIONS = ("direction_asymmetric_friction", "position_dependent_friction",
                        "pressure_dependent_friction", "friction_drift")
 SENSOR_EXTENSIONS = ("sensor_delay", "sensor_scale", "measurement_offset")
 CACHE_SIZE = 16
+PRESSURE_SUM_SPREAD = 0.02   # pressure_dependent_friction needs p_A + p_B to vary by this share (std / mean)
 # friction-session extensions whose one value is a slot of the friction vector (or the constant force): set
 # directly, without rebuilding the rig parameters for every evaluation
 EXTENSION_SLOTS = {"direction_asymmetric_friction": fr.NEGATIVE_SCALE, "position_dependent_friction":
@@ -143,6 +145,7 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         # sum when the base is calibrated to them, else the parameter file's friction.reference_pressure_sum (the
         # pressure sum it was identified at: identify-friction writes its sessions' mean)
         self.reference_pressure, reference_reason, self.pressure_range = None, "", (0.0, 0.0)
+        self.pressure_sum_varies = False
         if terms.uses_rodless_pressure or terms.uses_rod_pressure:
             if calibrate:
                 sums = np.concatenate([(r.data.p_A + r.data.p_B)[r.masks[FIT]] for r in self.records
@@ -154,6 +157,13 @@ class FrictionSessionModel(FrictionSources, SessionModel):
                 reference_reason = "the parameter file's friction.reference_pressure_sum, where its friction holds"
             pressures = np.concatenate([(r.data.p_A + r.data.p_B)[m] for r in self.records for m in r.masks.values()])
             self.pressure_range = (float(np.min(pressures)), float(np.max(pressures)))
+            spread = float(np.std(pressures) / max(abs(float(np.mean(pressures))), 1e-300))
+            # a factor on a pressure sum that hardly varies is the friction level itself: not a separate effect
+            self.pressure_sum_varies = spread >= PRESSURE_SUM_SPREAD
+            if not self.pressure_sum_varies:
+                self.notes.append(f"pressure_dependent_friction not offered: the sessions' p_A + p_B varies by "
+                                  f"{100 * spread:.2g} % only (a factor on it would be the friction level, which the "
+                                  f"friction parameters are)")
         self._cache: OrderedDict = OrderedDict()
         self.settings = SessionSettings(model, model_reason, label, rig_terms_reason or "given", bool(calibrate),
                                         calibrate_reason, self.min_speed, speed_reason, self.offsets, offsets_reason,
@@ -254,15 +264,26 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         out = []
         uses_pressure = self.terms.uses_rodless_pressure or self.terms.uses_rod_pressure
         for name in (*FRICTION_EXTENSIONS, "constant_force_offset"):
-            if name in enabled or (name == "pressure_dependent_friction" and not uses_pressure):
+            if name in enabled or (name == "pressure_dependent_friction" and not (uses_pressure and
+                                                                                  self.pressure_sum_varies)):
                 continue
             if name == "constant_force_offset" and self.offsets == "per_session":
                 continue        # every session has its own offset already
+            if name == "gear_mesh_ripple":
+                continue
             if name == "pressure_dependent_friction" and self.reference_pressure is not None:
                 out.append(candidate(name, bounds=self._pressure_bounds(),
                                      settings={"reference_pressure": self.reference_pressure}))
                 continue
             out.append(candidate(name))
+        if self.terms.mesh_period > 0.0 and "gear_mesh_ripple" not in enabled:
+            # a gear in the drive: a ripple at its mesh period; amplitudes bounded by the friction level
+            span = 2.0 * self._force_scale()
+            ripple = candidate("gear_mesh_ripple", bounds={"sine": (-span, span), "cosine": (-span, span)},
+                               settings={"period": self.terms.mesh_period})
+            unit = self.terms.units["force"]
+            out.append(dataclasses.replace(ripple, units=(("sine", unit), ("cosine", unit),
+                                                          ("period", self.terms.units["position"]))))
         for signal in required_signals(self.terms):
             for name in SENSOR_EXTENSIONS:
                 if name in enabled:
@@ -329,7 +350,7 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         from .effects import CATALOGUE
 
         effects = list(effects)
-        catalogue = [e for e in model_effects(effects) if e.source == CATALOGUE]
+        catalogue = [e for e in model_effects(effects) if e.source == CATALOGUE and e.name != "gear_mesh_ripple"]
         direct = [e for e in catalogue if e.name in EXTENSION_SLOTS]
         other = tuple(e for e in catalogue if e.name not in EXTENSION_SLOTS)
         cache = self.__dict__.setdefault("_vector_cache", {})
@@ -422,6 +443,7 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         terms_changes = self._rig_terms_changes(effects)
         balance.update({k: v for k, v in terms_changes.items() if k in balance})
         residual_terms = [e for e in effects if e.kind == "residual"]
+        ripples = [e for e in effects if e.source == CATALOGUE and e.name == "gear_mesh_ripple"]
         out = []
         for index, rec in enumerate(self.records):
             if part is not None and part not in rec.masks:
@@ -458,6 +480,8 @@ class FrictionSessionModel(FrictionSources, SessionModel):
                                      np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(p_A),
                                      np.ascontiguousarray(p_B), fp_full)
             friction = mult * raw - force_offset
+            for e in ripples:           # model/gear_mesh.py: resisting, read in the balance like friction
+                friction = friction + mesh_ripple(x, e.value("period"), e.value("sine"), e.value("cosine"))
             for e in residual_terms:
                 columns = self._regressor_arrays(index)
                 for key, value in e.values:
