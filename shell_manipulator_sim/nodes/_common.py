@@ -31,6 +31,7 @@ from rclpy.task import Future
 from rclpy.type_support import check_is_valid_msg_type
 
 from ..errors import UserError
+from ..live.scheduling import set_realtime_priority
 from ..live.cdr import RawDecoder
 from ..live.config import NodeConfigError, coerce_value, positive_value
 
@@ -121,27 +122,6 @@ def declare(node: Node, name: str, default: Any, description: str, *, element: t
 
 def positive(node: Node, name: str, value: float, allow_zero: bool = False) -> float:
     return positive_value(name, value, allow_zero)
-
-
-def set_realtime_priority(priority: int) -> str | None:
-    """Put every thread of this process (the Python thread and the middleware's) under SCHED_FIFO at
-    `priority`; threads started later inherit it. Returns why not, or None. On a machine that the player,
-    a plotter and the node share, a node that must answer within milliseconds otherwise waits behind them
-    for a time slice (Linux keeps 5 % of each core for other work under RT throttling)."""
-    if not hasattr(os, "sched_setscheduler"):
-        return "SCHED_FIFO is not available on this platform"
-    try:
-        tasks = os.listdir("/proc/self/task")
-    except OSError:
-        tasks = [str(threading.get_native_id())]
-    try:
-        for tid in tasks:
-            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
-    except PermissionError:
-        return "not permitted (needs CAP_SYS_NICE or an rtprio limit, e.g. in /etc/security/limits.conf)"
-    except OSError as exc:
-        return str(exc)
-    return None
 
 
 def realtime_priority_parameter(node: Node, description: str) -> int:
