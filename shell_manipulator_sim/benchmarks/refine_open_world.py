@@ -10,6 +10,17 @@ case says where it differs: drive, friction model, calibration). Printed per cas
 after, the effect named first (selected; if nothing, the best candidate in brackets), the held-out RMSE
 before -> after against the noise floor, and the wall and CPU time of the refine run.
 
+Model-form cases (issue 21, `SEAL_CASES`, "S*" and the clean "C*"): seal-bench sessions of a plain numpy LuGre
+seal written outside the model's code (benchmarks/seal_sessions.py), one model-form effect each (a friction
+ripple along the stroke, a 80-150 ms delay and a first-order low-pass of the force channel, direction-dependent
+friction at one and at two pressure levels, drift, GMS hysteresis), refined with defaults (rig terms
+cylinder_seal, its coulomb_viscous default law) and --max-effects 3; held out: the fit profile with another
+noise seed and a slower one. The seal's LuGre structure is a law upgrade away from coulomb_viscous, so "named
+first" is the first selected effect beyond a friction-law upgrade; the effect counts as named when it or a
+candidate the report declares the same term on these data is it. Targets: each effect named first in >= 80 % of
+its cases; clean sessions select nothing beyond a friction-law upgrade. A case whose expected law is not in the
+structure ladder yet is reported as pending.
+
 Targets (issue 14): the true cause (or its confounded group) named first in >= 80 % of the observable
 out-of-catalogue cases; held-out error within 2x the floor after the fix in >= 80 % of them; no clean session
 with anything selected; every unobservable case reported as such (the family's blind spot in the report and
@@ -90,6 +101,156 @@ CASES = (
          effects={"joint_viscous_damping": 100.0}, kind=CATALOGUE),
 )
 QUICK = ("F2", "F8", "L1")
+
+
+@dataclass(frozen=True)
+class SealCase:
+    """A model-form case on synthetic seal-bench sessions (benchmarks/seal_sessions.py)."""
+
+    name: str
+    effect: str                          # seal_sessions.EFFECTS
+    magnitude: float
+    cause: str
+    expected: tuple[str, ...] = ()       # labels / cause keys that count as naming it (empty: clean)
+    levels: tuple[float, ...] = (3.0,)   # bar: one fit and two held-out sessions per level
+    pressure_law: bool = True            # the seal's Coulomb level grows with the pressure (0.5 N/bar)
+    law: str = ""                        # an expected law upgrade by name (friction.model=<law>)
+
+
+SEAL_CASES = (
+    SealCase("S1", "ripple", 0.10, "friction ripple +-10 %, period 6 mm", ("position_periodic_friction",)),
+    SealCase("S2", "ripple", 0.06, "friction ripple +-6 %, period 6 mm, 5 bar", ("position_periodic_friction",),
+             levels=(5.0,)),
+    SealCase("S3", "delay", 0.08, "force channel 80 ms late", ("sensor_delay@external_force",)),
+    SealCase("S4", "delay", 0.15, "force channel 150 ms late", ("sensor_delay@external_force",)),
+    SealCase("S5", "filter", 0.05, "force channel first-order low-pass, 50 ms", ("sensor_lag@external_force",)),
+    SealCase("S6", "filter", 0.10, "force channel first-order low-pass, 100 ms", ("sensor_lag@external_force",)),
+    SealCase("S7", "asymmetry", 1.3, "retraction friction x 1.3, one pressure level",
+             ("direction_asymmetric_friction",)),
+    SealCase("S8", "asymmetry", 1.3, "retraction friction x 1.3, two pressure levels",
+             ("direction_asymmetric_friction",), levels=(2.0, 5.0), pressure_law=False),
+    SealCase("S9", "drift", 0.006, "friction drifting +0.6 %/s", ("friction_drift",)),
+    SealCase("S10", "drift", -0.004, "friction drifting -0.4 %/s, 5 bar", ("friction_drift",), levels=(5.0,)),
+    SealCase("S11", "gms", 0.0, "GMS hysteresis (4 elements) in place of the LuGre bristle",
+             ("friction.model=gms",), law="gms"),
+    SealCase("C1", "clean", 0.0, "clean, 3 bar"),
+    SealCase("C2", "clean", 0.0, "clean, 5 bar", levels=(5.0,)),
+)
+LAW_KEYS = ("friction.model", "friction.film_form", "friction.zeta_reading", "effects.film_dynamics")
+
+
+def _is_law(entry: dict) -> bool:
+    return entry["source"] == "structure" and any(k in LAW_KEYS for k in entry.get("settings", {}))
+
+
+def _seal_sessions(case: SealCase, duration: float):
+    from .seal_sessions import Seal, seal_session
+
+    seal = Seal() if case.pressure_law else Seal(F_c0=3.0, c_p=0.0)
+    fit, hold = [], []
+    for i, level in enumerate(case.levels):
+        fit.append(seal_session(f"{case.name}_fit_{level:g}bar", level, 100 + i, case.effect, case.magnitude,
+                                duration, seal))
+        hold.append(seal_session(f"{case.name}_hold_{level:g}bar", level, 200 + i, case.effect, case.magnitude,
+                                 duration, seal))
+        hold.append(seal_session(f"{case.name}_slow_{level:g}bar", level, 300 + i, case.effect, case.magnitude,
+                                 duration, seal, speed_factor=0.6))
+    return fit, hold
+
+
+def _named_beyond_law(result) -> tuple[str, set[str], bool, list[str]]:
+    """(label named first beyond a law upgrade, the keys it and its declared equivalents stand for, selected?,
+    the law upgrades selected)."""
+    laws, label, entry = [], "", None
+    for r in result.rounds:
+        if r["selected"] is None:
+            continue
+        e = _entry_in(r, r["selected"])
+        if e is not None and _is_law(e):
+            laws.append(e["label"])
+            continue
+        label, entry = r["selected"], e
+        same = [p for p in r.get("same_term", []) if label in p["candidates"]]
+        break
+    selected = entry is not None
+    if entry is None:
+        last = result.rounds[-1]
+        entry = next((c for c in last["candidates"] if c["selectable"] and not c["skipped"] and not _is_law(c)), None)
+        label = entry["label"] if entry else ""
+        same = []
+    keys = set()
+    if entry is not None:
+        keys |= {entry["label"], entry["name"], *entry["causes"]}
+        if entry.get("signal"):
+            keys.add(f"{entry['name']}@{entry['signal']}")
+        others = set(entry["equivalent_to"]) | {c for p in same for c in p["candidates"]}
+        for other in others:
+            e = _entry(result, other)
+            keys |= {other, *(e["causes"] if e else ())}
+    return label, keys, selected, laws
+
+
+def _entry_in(round_entry: dict, label: str):
+    return next((c for c in round_entry["candidates"] if c["label"] == label), None)
+
+
+def run_seal_case(case: SealCase, duration: float = 40.0, max_effects: int = 3) -> dict:
+    from ..params import load_params
+    from ..refine import refine_sessions
+
+    pending = bool(case.law)
+    if case.law:
+        from ..model.friction import MODELS
+
+        pending = case.law not in MODELS
+    fit, holdout = _seal_sessions(case, duration)
+    wall, cpu = time.perf_counter(), time.process_time()
+    run = refine_sessions(fit, holdout, load_params(), rig_terms="cylinder_seal", max_effects=max_effects)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    r = run.result
+    label, keys, selected, laws = _named_beyond_law(r)
+    s = r.signals[0]
+    floor = (r.noise_floor_after or r.noise_floor)["holdout"][s]["rms"]
+    if case.law:
+        named = any(f"friction.model={case.law}" == x for x in laws)
+        label = laws[0] if laws else label
+    else:
+        named = bool(set(case.expected) & keys) and selected
+    return {"case": case.name, "kind": "clean" if not case.expected else "model_form", "effect": case.effect,
+            "cause": case.cause, "named": label, "selected": selected, "law_upgrades": laws,
+            "selected_effects": r.selected, "beyond_law": [x for x in r.selected if x not in laws],
+            "cause_named": named, "pending": pending, "verdict": r.verdict_after["text"],
+            "same_term": [p["text"] for p in r.same_term],
+            "holdout_before": r.holdout_error_before[s]["rmse"], "holdout_after": r.holdout_error_after[s]["rmse"],
+            "floor": floor, "wall_s": wall, "cpu_s": cpu}
+
+
+def print_seal_row(row: dict) -> None:
+    if row["kind"] == "clean":
+        ok = "nothing beyond a law upgrade " + ("yes" if not row["beyond_law"] else "NO")
+    else:
+        ok = ("named first " + ("yes" if row["cause_named"] else "NO")) + (" (pending: the law is not in the "
+                                                                             "ladder yet)" if row["pending"] else "")
+    print(f"{row['case']:4s} {row['effect']:10s} {row['cause']}\n     selected: {', '.join(row['selected_effects']) or 'nothing'}"
+          f"\n     named first beyond the law: {row['named'] if row['selected'] else '[' + row['named'] + '] (nothing selected)'}"
+          f"\n     verdict: {row['verdict']}\n     held out: {row['holdout_before']:.3g} -> {row['holdout_after']:.3g} N "
+          f"(floor {row['floor']:.3g}, {row['holdout_after'] / row['floor']:.2f}x)"
+          + "".join(f"\n     same term: {t}" for t in row["same_term"]) +
+          f"\n     {ok}; refine {row['wall_s']:.1f} s wall, {row['cpu_s']:.1f} s CPU", flush=True)
+
+
+def seal_summary(rows: list[dict]) -> dict:
+    by_effect: dict[str, list[dict]] = {}
+    for row in rows:
+        if row["kind"] == "model_form":
+            by_effect.setdefault(row["effect"], []).append(row)
+    shares = {e: sum(r["cause_named"] for r in rs) / len(rs) for e, rs in by_effect.items()}
+    return {"named_first_share": shares,
+            "pending": sorted({r["effect"] for r in rows if r["pending"]}),
+            "effects_at_80": sorted(e for e, v in shares.items() if v >= 0.8),
+            "effects_below_80": sorted(e for e, v in shares.items() if v < 0.8
+                                       and not all(r["pending"] for r in by_effect[e])),
+            "clean_beyond_law": {r["case"]: r["beyond_law"] for r in rows if r["kind"] == "clean"}}
 
 
 def _sessions(case: Case, duration: float | None):
@@ -215,15 +376,32 @@ def run(quick: bool = False, names: list[str] | None = None) -> dict:
         row = run_case(case, duration=(20.0 if case.session == "friction_id" else None) if quick else None)
         print_row(row)
         rows.append(row)
-    s = summary(rows)
-    print(f"summary: cause named first in {s['cause_named_share']:.0%} of {s['open_cases']} observable "
-          f"out-of-catalogue cases (target >= 80 %); held-out within 2x the floor in "
-          f"{s['within_2x_floor_share']:.0%} (target >= 80 %); clean sessions with a selection: "
-          f"{s['clean_with_selection']} (target 0); unobservable reported: {s['unobservable_reported']}, not: "
-          f"{s['unobservable_not_reported']}; catalogue controls named: {s['catalogue_named']}/"
-          f"{s['catalogue_cases']}; refine wall time per run F {s['wall_s']['F']} s, L {s['wall_s']['L']} s",
-          flush=True)
-    return {"summary": s, "rows": rows}
+    out: dict = {}
+    if rows:
+        s = summary(rows)
+        print(f"summary: cause named first in {s['cause_named_share']:.0%} of {s['open_cases']} observable "
+              f"out-of-catalogue cases (target >= 80 %); held-out within 2x the floor in "
+              f"{s['within_2x_floor_share']:.0%} (target >= 80 %); clean sessions with a selection: "
+              f"{s['clean_with_selection']} (target 0); unobservable reported: {s['unobservable_reported']}, not: "
+              f"{s['unobservable_not_reported']}; catalogue controls named: {s['catalogue_named']}/"
+              f"{s['catalogue_cases']}; refine wall time per run F {s['wall_s']['F']} s, L {s['wall_s']['L']} s",
+              flush=True)
+        out = {"summary": s, "rows": rows}
+    seal = [c for c in SEAL_CASES if (names is None and not quick) or (names and c.name in names)
+            or (quick and names is None and c.name in ("S1", "C1"))]
+    seal_rows = []
+    for case in seal:
+        row = run_seal_case(case, duration=30.0 if quick else 40.0)
+        print_seal_row(row)
+        seal_rows.append(row)
+    if seal_rows:
+        s = seal_summary(seal_rows)
+        print("model-form summary: named first (beyond a law upgrade) per effect: " +
+              ", ".join(f"{e} {v:.0%}" for e, v in s["named_first_share"].items()) +
+              f" (target >= 80 %); pending: {s['pending'] or 'none'}; clean sessions, selected beyond a law "
+              f"upgrade: {s['clean_beyond_law']} (target: none)", flush=True)
+        out.update({"model_form_summary": s, "model_form_rows": seal_rows})
+    return out
 
 
 if __name__ == "__main__":
@@ -235,4 +413,4 @@ if __name__ == "__main__":
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
     result = run(args.quick, [c for c in args.cases.split(",") if c] or None)
-    print(json.dumps(result["summary"], default=float))
+    print(json.dumps({k: v for k, v in result.items() if "summary" in k}, default=float))

@@ -1,6 +1,7 @@
 """Sensor-side extensions (kind `measurement`) applied to signals, both ways.
 
-The rig's sensors read  measured(t) = scale * true(t - delay) + offset  (rig/sensors.py, same order). A model
+The rig's sensors read  measured(t) = scale * L[true](t - delay) + offset  (rig/sensors.py, same order), L the
+first-order low-pass of time constant `lag` (sensor_lag: a filter or a slow transducer; identity at lag 0). A model
 output is turned into what the sensor would record with `to_measured`; a measured model input (pressures and
 positions that drive a replay) is turned back into the physical quantity with `to_true`.
 
@@ -16,6 +17,7 @@ of the whole message).
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
@@ -27,24 +29,29 @@ from ..model.extensions import EXTENSIONS
 SENSOR_DELAY = "sensor_delay"
 SENSOR_SCALE = "sensor_scale"
 MEASUREMENT_OFFSET = "measurement_offset"
-MEASUREMENT_EFFECTS = (SENSOR_DELAY, SENSOR_SCALE, MEASUREMENT_OFFSET)
+SENSOR_LAG = "sensor_lag"
+MEASUREMENT_EFFECTS = (SENSOR_DELAY, SENSOR_SCALE, MEASUREMENT_OFFSET, SENSOR_LAG)
 
 
 @dataclass(frozen=True)
 class MeasurementEffect:
-    """Sensor-side effects on one channel (neutral values: delay 0, scale 1, offset 0)."""
+    """Sensor-side effects on one channel (neutral values: delay 0, scale 1, offset 0, lag 0)."""
 
     delay: float = 0.0
     scale: float = 1.0
     offset: float = 0.0
+    lag: float = 0.0          # first-order time constant [s]
 
     def combined(self, name: str, magnitude: float) -> "MeasurementEffect":
         if name == SENSOR_DELAY:
-            return MeasurementEffect(self.delay + magnitude, self.scale, self.offset)
+            return MeasurementEffect(self.delay + magnitude, self.scale, self.offset, self.lag)
         if name == SENSOR_SCALE:
-            return MeasurementEffect(self.delay, self.scale * magnitude, self.offset)
+            return MeasurementEffect(self.delay, self.scale * magnitude, self.offset, self.lag)
         if name == MEASUREMENT_OFFSET:
-            return MeasurementEffect(self.delay, self.scale, self.offset + magnitude)
+            return MeasurementEffect(self.delay, self.scale, self.offset + magnitude, self.lag)
+        if name == SENSOR_LAG:
+            # two lags in series taken as one of their summed time constant (the same delay of the slow part)
+            return MeasurementEffect(self.delay, self.scale, self.offset, self.lag + magnitude)
         raise KeyError(name)
 
 
@@ -83,6 +90,36 @@ def _shifted(t: np.ndarray, values: np.ndarray, shift: float) -> np.ndarray:
     return np.interp(t + shift, t, values)
 
 
+def first_order_lag(t: np.ndarray, values: np.ndarray, tau: float) -> np.ndarray:
+    """The first-order low-pass of time constant tau over samples at stamps t, exact for a signal held linear
+    between samples (started at rest at the first value); tau 0: the values."""
+    values = np.asarray(values, dtype=float)
+    if tau <= 0.0 or values.size < 2:
+        return values
+    from scipy.signal import lfilter
+
+    dt = np.diff(np.asarray(t, dtype=float))
+    step = float(np.median(dt))
+    if np.allclose(dt, step, rtol=1e-3, atol=0.0):
+        a = math.exp(-step / tau)
+        y, _ = lfilter([1.0 - a], [1.0, -a], values, zi=[a * values[0]])
+        return y
+    out = np.empty_like(values)
+    out[0] = values[0]
+    decay = np.exp(-dt / tau)
+    for k in range(1, values.size):
+        out[k] = decay[k - 1] * out[k - 1] + (1.0 - decay[k - 1]) * values[k]
+    return out
+
+
+def undo_lag(t: np.ndarray, values: np.ndarray, tau: float) -> np.ndarray:
+    """The input behind a first-order lag's output: y + tau dy/dt (the derivative amplifies the noise: refine
+    predicts a lagged channel forward where it can)."""
+    if tau <= 0.0 or np.size(values) < 3:
+        return values
+    return values + tau * np.gradient(values, t)
+
+
 def sensor_gain_offset(values, effect: MeasurementEffect):
     """The sensor's gain and offset on true values (scalar or array); the delay is the caller's time base."""
     return effect.scale * values + effect.offset
@@ -100,17 +137,17 @@ def true_reading(t: float, value: float, effect: MeasurementEffect) -> tuple[flo
 
 
 def to_measured(t: np.ndarray, values: np.ndarray, effect: MeasurementEffect) -> np.ndarray:
-    """What the sensor records for a true signal: scale * true(t - delay) + offset."""
+    """What the sensor records for a true signal: scale * L[true](t - delay) + offset."""
     if effect == NEUTRAL:
         return values
-    return sensor_gain_offset(_shifted(t, values, -effect.delay), effect)
+    return sensor_gain_offset(_shifted(t, first_order_lag(t, values, effect.lag), -effect.delay), effect)
 
 
 def to_true(t: np.ndarray, values: np.ndarray, effect: MeasurementEffect) -> np.ndarray:
-    """The physical signal behind a recording: (measured(t + delay) - offset) / scale."""
+    """The physical signal behind a recording: L^-1[(measured(t + delay) - offset) / scale]."""
     if effect == NEUTRAL:
         return values
-    return without_gain_offset(_shifted(t, values, effect.delay), effect)
+    return undo_lag(t, without_gain_offset(_shifted(t, values, effect.delay), effect), effect.lag)
 
 
 def true_pressure_input(params, p_A, p_B, t0: float = 0.0):

@@ -79,6 +79,12 @@ EXTENSIONS: dict[str, ExtensionSpec] = {spec.name: spec for spec in (
          P("reference_pressure", 0.0, 0.0, 1e9, "Pa",
            "p_A + p_B at which the factor is 1 (absent: friction.reference_pressure_sum)", fitted=False))),
     ExtensionSpec(
+        "position_periodic_friction", "physics", "model.friction",
+        "cylinder friction periodic along the stroke (seal grooves, a gear mesh, cogging)",
+        (P("sine", 0.0, -0.9, 0.9, "1", "friction force multiplied by (1 + sine sin(2 pi x_p / period) + ...)"),
+         P("cosine", 0.0, -0.9, 0.9, "1", "... + cosine cos(2 pi x_p / period))"),
+         P("period", 0.01, 1e-4, 2.0, "m", "the period along the stroke"))),
+    ExtensionSpec(
         "friction_drift", "physics", "model.friction",
         "cylinder friction drifts over the session (oil temperature)",
         (P("rate", 0.0, -0.05, 0.05, "1/s", "friction force multiplied by (1 + rate * t)"),)),
@@ -107,8 +113,14 @@ EXTENSIONS: dict[str, ExtensionSpec] = {spec.name: spec for spec in (
         target="hydraulics.valve.dead_band", operation="value"),
     ExtensionSpec(
         "sensor_delay", "measurement", "rig.sensors",
-        "a measured signal lags the physical quantity (filter, transport, DAQ buffering)",
-        (P("delay", 0.0, -0.05, 0.05, "s", "measured(t) = true(t - delay)"),)),
+        "a measured signal lags the physical quantity (transport, DAQ buffering, misaligned channels)",
+        # (refine searches as far as the session supports: a share of the time between reversals)
+        (P("delay", 0.0, -1.0, 1.0, "s", "measured(t) = true(t - delay)"),)),
+    ExtensionSpec(
+        "sensor_lag", "measurement", "rig.sensors",
+        "a measured signal is a first-order low-pass of the physical quantity (an anti-alias or display filter, "
+        "a slow transducer, a long pressure line)",
+        (P("time_constant", 0.0, 0.0, 1.0, "s", "tau dmeasured/dt = true - measured"),)),
     ExtensionSpec(
         "sensor_scale", "measurement", "rig.sensors",
         "a sensor's gain differs from its calibration",

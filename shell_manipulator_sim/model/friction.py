@@ -61,7 +61,10 @@ POSITION_GRADIENT = 23  # extension position_dependent_friction
 PRESSURE_COEFFICIENT = 24  # extension pressure_dependent_friction
 DRIFT_RATE = 25       # extension friction_drift
 PRESSURE_EFFECT_REFERENCE = 26  # extension pressure_dependent_friction: p_A + p_B where its factor is 1
-VECTOR_LENGTH = 27
+RIPPLE_SINE = 27      # extension position_periodic_friction: relative amplitudes of sin and cos of 2 pi x / period
+RIPPLE_COSINE = 28
+RIPPLE_PERIOD = 29    # ... its period along the stroke [m]
+VECTOR_LENGTH = 30
 
 MODEL_LUGRE_FILM, MODEL_LUGRE, MODEL_STRIBECK, MODEL_COULOMB_VISCOUS = range(4)
 
@@ -92,6 +95,9 @@ def friction_vector(params) -> np.ndarray:
     fp[PRESSURE_COEFFICIENT] = extension_parameter(params, "pressure_dependent_friction", "coefficient")
     fp[DRIFT_RATE] = extension_parameter(params, "friction_drift", "rate")
     fp[PRESSURE_EFFECT_REFERENCE] = pressure_effect_reference(params)
+    fp[RIPPLE_SINE] = extension_parameter(params, "position_periodic_friction", "sine")
+    fp[RIPPLE_COSINE] = extension_parameter(params, "position_periodic_friction", "cosine")
+    fp[RIPPLE_PERIOD] = extension_parameter(params, "position_periodic_friction", "period")
     return fp
 
 
@@ -175,6 +181,10 @@ def force_multiplier(v, x_p, t, p_A, p_B, fp):
         m *= 1.0 + fp[PRESSURE_COEFFICIENT] * (p_sum - fp[PRESSURE_EFFECT_REFERENCE])
     if fp[DRIFT_RATE] != 0.0:
         m *= 1.0 + fp[DRIFT_RATE] * t
+    if fp[RIPPLE_SINE] != 0.0 or fp[RIPPLE_COSINE] != 0.0:
+        # grooves, a gear mesh, cogging: friction periodic along the stroke
+        w = 2.0 * math.pi * x_p / fp[RIPPLE_PERIOD]
+        m *= 1.0 + fp[RIPPLE_SINE] * math.sin(w) + fp[RIPPLE_COSINE] * math.cos(w)
     return m
 
 

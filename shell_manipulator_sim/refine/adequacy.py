@@ -11,7 +11,9 @@ Per compared signal, on the fit and on the held-out data, against the session's 
   length (p-value; scipy);
 * cross-correlation with every input variable of the session (lags within +-MAX_LAG_S), the best correlate
   and whether it is significant (|rho| > 3 / sqrt(n_eff));
-* spectral peaks (diagnostics.spectral_peaks).
+* spectral peaks (diagnostics.spectral_peaks), each also as a period in time and, where the session has a speed,
+  along the stroke (the median speed over the frequency): unnamed structure is reported by its best correlates
+  and its peak (`structure_text`).
 
 Verdict (worst signal decides):
 * explained: every signal at its floor: the excess of its mean square over the floor's within FLOOR_SIGMA
@@ -36,6 +38,7 @@ WHITE = 0.5
 MINOR = 0.15
 MAX_LAG_S = 0.05
 LJUNG_BOX_LAGS = 20
+PEAK_SHARE = 0.2            # a spectral peak with this share of the residual power is named in the verdict
 
 
 def ljung_box(r: np.ndarray, lags: int = LJUNG_BOX_LAGS) -> tuple[float, float]:
@@ -123,13 +126,56 @@ def assess_signal(records, variables, signal: str, floor) -> dict:
     # the floor is itself an estimate: its variance is uncertain by sqrt(2 / n_eff) of its noise sample
     excess = ms / floor_rms ** 2 - 1.0 if floor_rms > 0 else math.inf
     significance = excess / max(FLOOR_SIGMA * math.sqrt(2.0 / floor_n_eff), FLOOR_TOLERANCE)
+    peaks = spectral_peaks(records, signal)
+    speed = _median_speed(variables)
+    for peak in peaks:
+        f = peak["frequency_hz"]
+        peak["period_s"] = 1.0 / f if f > 0 else math.inf
+        peak["position_period_m"] = speed / f if f > 0 and math.isfinite(speed) else math.nan
     return {"rms": rms, "floor": floor_rms, "floor_method": floor.method, "ratio": ratio, "structured": structured,
             "floor_effective_samples": floor_n_eff, "excess_significance": significance,
             "effective_fraction": eff, "noise_effective_fraction": float(floor.effective_fraction),
             "whiteness": whiteness, "ljung_box_q": q, "ljung_box_p": p,
             "correlates": corr, "best_correlate": best, "best_rho": corr[best]["rho"] if best else 0.0,
             "best_correlate_significant": bool(best and abs(corr[best]["rho"]) > significant),
-            "peaks": spectral_peaks(records, signal)}
+            "peaks": peaks}
+
+
+def _median_speed(variables) -> float:
+    speeds = [np.abs(np.asarray(v["speed"] if "speed" in v else v["velocity"], dtype=float))
+              for v in variables or () if "speed" in v or "velocity" in v]
+    speeds = [s for s in speeds if s.size]
+    return float(np.median(np.concatenate(speeds))) if speeds else math.nan
+
+
+def peak_text(peak: Mapping) -> str:
+    """'spectral peak at 0.33 Hz (N % of the power): period 3.0 s in time, 36 mm along the stroke'."""
+    text = (f"spectral peak at {peak['frequency_hz']:.3g} Hz ({100 * peak['power_fraction']:.0f} % of the power): "
+            f"period {peak.get('period_s', math.inf):.3g} s in time")
+    lam = peak.get("position_period_m", math.nan)
+    if math.isfinite(lam):
+        text += f", {1e3 * lam:.3g} mm along the stroke at the median speed"
+    return text
+
+
+def structure_text(records, variables, signal: str) -> str:
+    """Unnamed structure described by what it follows: the best correlates (|rho|, up to three) and the strongest
+    spectral peak as a period in time and along the stroke."""
+    from .diagnostics import spectral_peaks
+
+    corr = correlates(records, variables, signal)
+    best = sorted(corr, key=lambda k: -abs(corr[k]["rho"]))[:3]
+    parts = []
+    if best:
+        parts.append("best correlates " + ", ".join(f"{k} (rho {corr[k]['rho']:+.2f})" for k in best))
+    peaks = spectral_peaks(records, signal)
+    if peaks:
+        speed = _median_speed(variables)
+        p = dict(peaks[0])
+        p["period_s"] = 1.0 / p["frequency_hz"] if p["frequency_hz"] > 0 else math.inf
+        p["position_period_m"] = speed / p["frequency_hz"] if p["frequency_hz"] > 0 else math.nan
+        parts.append(peak_text(p))
+    return "; ".join(parts) or "no correlate or spectral peak stands out"
 
 
 def noise_like(entry: Mapping) -> bool:
@@ -161,6 +207,8 @@ def verdict(assessment: Mapping[str, dict], selected: bool) -> dict:
     share = 100.0 * w["structured"]
     corr = w.get("best_correlate", "")
     corr_text = (f", best correlate {corr} (rho {w['best_rho']:+.2f})" if corr else "")
+    strong = [p for p in w.get("peaks", []) if p.get("power_fraction", 0.0) >= PEAK_SHARE]
+    corr_text += f"; {peak_text(strong[0])}" if strong else ""
     detail = f"{share:.0f} % of the residual variance of {worst} is structured ({w['ratio']:.3g}x the noise floor{corr_text})"
     if selected:
         return {"verdict": "partly explained", "signal": worst, "structured": w["structured"],

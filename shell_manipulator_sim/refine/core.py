@@ -56,6 +56,7 @@ class RefineResult:
     calibration_after: dict[str, float] = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    same_term: list[dict] = field(default_factory=list)    # candidates that are one term on these data (equivalence.py)
     evaluations: int = 0
     wall_time_s: float = 0.0
     model_out: str | None = None
@@ -217,6 +218,7 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
                               "candidates": [candidate_entry(f, f_base, h_base) for f in r.fits],
                               "selected": r.selected.label if r.selected else None,
                               "selection_notes": list(r.choice),
+                              "same_term": list(r.same_term), "stopped": r.stopped or None,
                               "sources": [{"source": p.source, "candidates": [c.label for c in p.candidates],
                                            "notes": list(p.notes)} for p in r.proposals]})
     floors = rounds[0].floors
@@ -264,7 +266,8 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
         adequacy_before=rounds[0].adequacy, adequacy_after=adequacy_after,
         verdict_before=verdict(rounds[0].adequacy[FIT], False),
         verdict_after=verdict(adequacy_after[FIT], selected_any), sources=sources,
-        holdout_sessions=holdout_sessions, selection_notes=[n for r in rounds for n in r.choice])
+        holdout_sessions=holdout_sessions, selection_notes=[n for r in rounds for n in r.choice],
+        same_term=[p for r in rounds for p in r.same_term])
     return RefineRun(result, sm, base, final, rounds)
 
 

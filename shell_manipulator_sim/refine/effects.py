@@ -30,6 +30,8 @@ INDICATORS: dict[str, str] = {
     "position_dependent_friction": "position",
     "pressure_dependent_friction": "pressure_sum",
     "friction_drift": "elapsed_time",
+    "position_periodic_friction": "position",
+    "sensor_lag": "lag",
     "constant_force_offset": "bias",
     "joint_viscous_damping": "velocity",
     "clearance_change": "position",

@@ -45,13 +45,17 @@ from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, read_source, 
 SIGNAL = "cylinder_friction"         # the compared signal of a linear bench (a rotary one: actuator_friction)
 FRICTION_EXTENSIONS = ("direction_asymmetric_friction", "position_dependent_friction",
                        "pressure_dependent_friction", "friction_drift")
-SENSOR_EXTENSIONS = ("sensor_delay", "sensor_scale", "measurement_offset")
+SENSOR_EXTENSIONS = ("sensor_delay", "sensor_scale", "measurement_offset", "sensor_lag")
+DELAY_SHARE = 0.25         # a delay or lag is searched up to this share of the median time between reversals ...
+MIN_DELAY_REACH = 0.05     # ... and at least this far [s]
+PLAUSIBLE_SAMPLES = 20     # a delay or lag of up to this many sample periods (at least 30 ms) is plausible
 CACHE_SIZE = 16
 # friction-session extensions whose one value is a slot of the friction vector (or the constant force): set
 # directly, without rebuilding the rig parameters for every evaluation
 EXTENSION_SLOTS = {"direction_asymmetric_friction": fr.NEGATIVE_SCALE, "position_dependent_friction":
                    fr.POSITION_GRADIENT, "pressure_dependent_friction": fr.PRESSURE_COEFFICIENT,
                    "friction_drift": fr.DRIFT_RATE, "constant_force_offset": -1}
+PERIODIC = "position_periodic_friction"     # its sine, cosine and period slots, set directly too
 
 
 @numba.njit(cache=True)
@@ -401,8 +405,39 @@ class FrictionSessionModel(SessionModel):
                 if name == "measurement_offset":
                     span = self._signal_span(signal)
                     bounds = {"offset": (-span, span)}
-                out.append(candidate(name, signal, bounds))
+                elif name == "sensor_delay":
+                    bounds = {"delay": (-self.delay_reach(), self.delay_reach())}
+                elif name == "sensor_lag":
+                    bounds = {"time_constant": (0.0, self.delay_reach())}
+                cand = candidate(name, signal, bounds)
+                if name in ("sensor_delay", "sensor_lag"):
+                    key = cand.dimensions[0].key
+                    p = max(0.03, PLAUSIBLE_SAMPLES * float(self.records[0].data.dt))
+                    cand = dataclasses.replace(cand, plausible=((key, -p if name == "sensor_delay" else 0.0, p),))
+                out.append(cand)
         return out
+
+    def delay_reach(self) -> float:
+        """How long a sensor delay or lag the sessions can show: DELAY_SHARE of the median time between
+        reversals of the motion (a longer one mixes up the strokes), within the registry's range."""
+        from ..model.extensions import EXTENSIONS
+
+        cached = self.__dict__.get("_delay_reach")
+        if cached is not None:
+            return cached
+        runs = []
+        for rec in self.records:
+            s = np.sign(rec.data.v)
+            moving = s[s != 0]
+            if moving.size < 2:
+                continue
+            changes = np.flatnonzero(np.diff(moving) != 0)
+            lengths = np.diff(np.r_[0, changes + 1, moving.size]) * float(rec.data.dt)
+            runs.extend(lengths[lengths > 10 * float(rec.data.dt)])
+        limit = EXTENSIONS["sensor_delay"].parameter("delay").upper
+        reach = DELAY_SHARE * float(np.median(runs)) if runs else MIN_DELAY_REACH
+        self._delay_reach = float(min(max(reach, MIN_DELAY_REACH), limit))
+        return self._delay_reach
 
     def _pressure_bounds(self) -> dict[str, tuple[float, float]]:
         """The coefficient's bounds from the sessions' pressure range about the reference: the factor
@@ -461,7 +496,8 @@ class FrictionSessionModel(SessionModel):
         effects = list(effects)
         catalogue = [e for e in model_effects(effects) if e.source == CATALOGUE]
         direct = [e for e in catalogue if e.name in EXTENSION_SLOTS]
-        other = tuple(e for e in catalogue if e.name not in EXTENSION_SLOTS)
+        periodic = [e for e in catalogue if e.name == PERIODIC]
+        other = tuple(e for e in catalogue if e.name not in EXTENSION_SLOTS and e.name != PERIODIC)
         cache = self.__dict__.setdefault("_vector_cache", {})
         key = tuple(e.key for e in other)
         if key not in cache:
@@ -469,6 +505,10 @@ class FrictionSessionModel(SessionModel):
             cache[key] = (fr.friction_vector(params), extension_parameter(params, "constant_force_offset", "force"))
         fp, force_offset = cache[key]
         fp = fp.copy()
+        for e in periodic:
+            p = dict(e.values)
+            fp[fr.RIPPLE_SINE], fp[fr.RIPPLE_COSINE] = p.get("sine", 0.0), p.get("cosine", 0.0)
+            fp[fr.RIPPLE_PERIOD] = p.get("period", fp[fr.RIPPLE_PERIOD])
         for e in direct:
             (value,) = (v for k, v in e.values if k in e.params)      # the one fitted value (settings aside)
             if e.name == "constant_force_offset":
@@ -552,6 +592,7 @@ class FrictionSessionModel(SessionModel):
         terms_changes = self._rig_terms_changes(effects)
         balance.update({k: v for k, v in terms_changes.items() if k in balance})
         residual_terms = [e for e in effects if e.kind == "residual"]
+        forward = self._forward_channels()
         out = []
         for index, rec in enumerate(self.records):
             if part is not None and part not in rec.masks:
@@ -565,12 +606,13 @@ class FrictionSessionModel(SessionModel):
                 x = to_true(t, d.x, pos)
                 v = to_true(t, d.v, dataclasses.replace(pos, offset=0.0))
                 a = to_true(t, d.a, dataclasses.replace(pos, offset=0.0))
-                motion_key = (pos.delay, pos.scale)
+                motion_key = (pos.delay, pos.scale, pos.lag)
             # the recorded force components of the balance, gain -> values; a sensor-side effect is undone
             # (true = (recorded(t + delay) - offset) / scale), except on a component with a scale error: undoing
             # a scale would rescale the compared force itself, so that one is predicted forward instead
             components = self._components(rec, terms_changes)
-            scaled = [n for n in components if sensors.get(n, NEUTRAL).scale != 1.0]
+            scaled = [n for n in components if n in forward and sensors.get(n, NEUTRAL) != NEUTRAL and
+                      (sensors[n].scale != 1.0 or sensors[n].lag != 0.0)]
             corrected = {n: (g, c if n in scaled else to_true(t, c, sensors.get(n, NEUTRAL)))
                          for n, (g, c) in components.items()}
             known = sum(g * c for g, c in corrected.values())
@@ -613,6 +655,14 @@ class FrictionSessionModel(SessionModel):
             out.append(Record(rec.name, rec.elapsed[mask], {self.signal: measured[mask]},
                               {self.signal: predicted[mask]}))
         return out
+
+    def _forward_channels(self) -> tuple[str, ...]:
+        """The recorded components whose sensor gain or lag is predicted forward (the compared force is in their
+        units, so undoing a gain would rescale the compared force itself): the measured forces when the balance
+        has one (a pressure gain there is undone: the friction is the measured force's part), else every
+        component (a balance of pressures alone carries the friction in the pressures' units)."""
+        forces = tuple(n for n, g in self.terms.measured_forces.items() if g != 0.0)
+        return forces or ("pressure_rodless", "pressure_rod")
 
     def session_offsets(self, effects: tuple[Effect, ...], calibration: Mapping[str, float]) -> dict[str, float]:
         """Per-session offsets of a state (per_session mode; empty otherwise), by session name."""
@@ -699,7 +749,12 @@ class FrictionSessionModel(SessionModel):
         for name, gain in t.measured_forces.items():
             if gain != 0.0:
                 gains.append((f"measured_forces.{name}", gain, "1", f"gain of the measured {name}", None))
-        if len(gains) > 1:
+        # with a measured force in the balance the compared force is in its units: its gain is the catalogue's
+        # sensor_scale on it, predicted forward (as a rig term it would rescale the compared force and shrink every
+        # residual alike), and the areas' gains are fair candidates even beside that one force
+        if any(g != 0.0 for g in t.measured_forces.values()):
+            terms += [g for g in gains if not g[0].startswith("measured_forces.")]
+        elif len(gains) > 1:
             terms += gains
         for name, value, unit, title, scale in terms:
             spec = spec_for(RIG_TERMS + name, value, unit, f"{title} (rig terms)", "force balance (rig terms)",

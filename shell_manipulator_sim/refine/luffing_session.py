@@ -32,6 +32,7 @@ MODEL_EXTENSIONS = ("direction_asymmetric_friction", "position_dependent_frictio
                     "support_stiffness_change", "valve_dead_band")
 VALVE_ONLY = ("valve_dead_band",)
 SENSOR_EXTENSIONS = ("sensor_delay", "sensor_scale", "measurement_offset")
+LUFFING_DELAY = 0.05     # s: a sensor delay's search range in a swing of a few seconds (each step a replay)
 DEFAULT_SKIP_BEFORE = 0.2        # s, as compare (the seed paper: the initial bearing position is unknown)
 CACHE_SIZE = 24
 REPLAYS = 2                      # noisy replays per session for the noise floor
@@ -170,6 +171,8 @@ class LuffingSessionModel(SessionModel):
                 if name == "measurement_offset":
                     span = max(float(np.max(np.abs(r.signals[signal].values))) for r in self.records) or 1.0
                     bounds = {"offset": (-span, span)}
+                elif name == "sensor_delay":
+                    bounds = {"delay": (-LUFFING_DELAY, LUFFING_DELAY)}
                 out.append(candidate(name, signal, bounds))
         return out
 

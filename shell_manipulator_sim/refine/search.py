@@ -9,18 +9,8 @@ after. Besides the two margins below, a candidate's held-out gain must stand abo
 uncertainty (Scorer.floor_significance): a replay whose drift is as large as its floor gains little evidence
 from a lucky fit.
 
-Every model is fitted to the fit data and compared with the current model (the base, or the base with the
-effects selected so far) on the fit data and on the held-out data:
-
-* delta_bic = sum_s n_s ln(RSS'_s / RSS_s) + k ln(sum_s n_s): the Bayesian information criterion with a
-  variance of its own per compared signal s, on the fit data; n_s is the *effective* number of independent
-  residual samples (N / integrated autocorrelation time, identify/uncertainty.py), because filtered,
-  oversampled residuals are far from independent and the raw N would make every tiny gain look
-  significant; k = the candidate's number of parameters;
-* holdout_log_ratio = sum_s m_s ln(RSS'_s / RSS_s) on the held-out data (m_s effective counts there): minus
-  twice the log-likelihood gained on data the fit did not see;
-* score = delta_bic + holdout_log_ratio (lower is better): candidates are ranked by it;
-* relative_fit / relative_holdout: the geometric mean over the signals of RMSE' / RMSE (1 = no change).
+Scores (delta_bic, holdout_log_ratio, score = their sum, relative_fit / relative_holdout, floor_significance) are
+scoring.py's; the joint refits of the stepwise selection stepwise.py's.
 
 The best-ranked candidate is selected only if both margins hold: delta_bic <= -BIC_MARGIN and
 relative_holdout <= 1 - HOLDOUT_MARGIN (the held-out RMSE falls by at least 2 %). BIC_MARGIN is twice the
@@ -53,10 +43,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .effects import Candidate, Effect
-from .session import FIT, HOLDOUT, Record, SessionModel
+from .scoring import (FLOOR_SIGMA, REJECTED_RESIDUAL, RSS_FLOOR, SCORE_DECIMALS, CandidateFit,  # noqa: F401
+                      Evaluation, Scorer, State, _normalised, effective_counts, error_table, evaluate, rank_key,
+                      rejected_vector)
 from .selection import BIC_MARGIN, HOLDOUT_MARGIN, model_rejects  # noqa: F401 (the rules, re-exported)
+from .session import FIT, HOLDOUT, SessionModel
+from .equivalence import EQUIVALENT, mark_equivalents  # noqa: F401 (re-exported)
+from .stepwise import JointFit, _alternatives, _effects_of, joint_fit  # noqa: F401 (re-exported)
 
-REJECTED_RESIDUAL = 10.0       # normalised residual of every sample where the model rejects the parameters
 SKIP_FRACTION = 2e-3           # a candidate must remove this share of the normalised squared residual
 SCAN_POINTS = 13
 STOP_FACTOR = 2.0
@@ -67,184 +61,7 @@ FINAL_MOVES = 8                    # ... at most this many moves per step size
 PATTERN_STEPS = 6              # pattern search of an expensive candidate: 2 evaluations per step
 POLISH_TOP = 3                 # expensive candidates fitted locally after the scan (the best scanned ones)
 POLISH_PER_SOURCE = 2          # ... and the best scanned of each source
-EQUIVALENT = 0.05              # two fitted models closer than this (normalised rms difference) are equivalent
-RSS_FLOOR = 1e-300
-FLOOR_SIGMA = 3.0              # the held-out gain must exceed this many standard deviations of the floor's variance
-SCORE_DECIMALS = 6             # scores equal to this many decimals tie (round-off differs between machines)
 
-
-def rank_key(score: float, label: str) -> tuple[float, str]:
-    """Ranking order of scored candidates: the score rounded to SCORE_DECIMALS, ties by label. Two candidates
-    whose scores differ only in round-off (e.g. -11.264777024052394 and -11.2647770240524 on two CPUs) keep
-    the same order on every machine."""
-    return round(score, SCORE_DECIMALS), label
-
-
-def error_table(records: list[Record], signals: tuple[str, ...]) -> dict[str, dict]:
-    """{signal: {rmse, max_abs, count}} over the records (ErrorStatistics of compare/)."""
-    from ..compare.stats import ErrorStatistics
-
-    out = {}
-    for s in signals:
-        acc = ErrorStatistics()
-        for rec in records:
-            acc.update(rec.residual(s))
-        out[s] = {"rmse": acc.rmse, "max_abs": acc.max_abs, "count": int(acc.count)}
-    return out
-
-
-@dataclass
-class Evaluation:
-    effects: tuple[Effect, ...]
-    calibration: dict[str, float]
-    fit: list[Record]
-    holdout: list[Record]
-    signals: tuple[str, ...]
-
-    def records(self, part: str) -> list[Record]:
-        return self.fit if part == FIT else self.holdout
-
-    def rss(self, part: str) -> dict[str, float]:
-        return {s: float(sum(np.dot(r.residual(s), r.residual(s)) for r in self.records(part)))
-                for s in self.signals}
-
-    def counts(self, part: str) -> dict[str, int]:
-        return {s: int(sum(r.measured[s].size for r in self.records(part))) for s in self.signals}
-
-    def errors(self, part: str) -> dict[str, dict]:
-        return error_table(self.records(part), self.signals)
-
-    def residual_vector(self, part: str = FIT) -> dict[str, np.ndarray]:
-        return {s: np.concatenate([r.residual(s) for r in self.records(part)]) for s in self.signals}
-
-
-def evaluate(model: SessionModel, effects: tuple[Effect, ...], calibration: Mapping[str, float]) -> Evaluation:
-    calibration = dict(calibration)
-    return Evaluation(effects, calibration, model.predict(effects, calibration, FIT),
-                      model.predict(effects, calibration, HOLDOUT), model.signals)
-
-
-def effective_counts(evaluation: Evaluation, part: str) -> dict[str, float]:
-    from ..identify.uncertainty import effective_sample_count
-
-    return {s: float(sum(effective_sample_count(r.residual(s)) for r in evaluation.records(part)
-                         if r.measured[s].size > 2)) for s in evaluation.signals}
-
-
-@dataclass
-class Scorer:
-    base: Evaluation
-    floors: dict | None = None          # part -> {signal: NoiseFloor}
-
-    def __post_init__(self):
-        self.base_rss = {p: self.base.rss(p) for p in (FIT, HOLDOUT)}
-        self.n_effective = {p: effective_counts(self.base, p) for p in (FIT, HOLDOUT)}
-        self.base_counts = self.base.counts(HOLDOUT)
-
-    def floor_significance(self, ev: Evaluation) -> float:
-        """How far the held-out gain stands above the noise floor's own uncertainty: per signal, the removed
-        mean square in units of the floor's (RSS drop / (n floor^2)) over FLOOR_SIGMA standard deviations of
-        an estimated floor variance (sqrt(2 / n_eff) of the floor's noise sample); the largest over the signals.
-        A replay whose drift is as large as its noise floor (a pressure-driven luffing replay: the clearance
-        contacts turn any small change into a new drift) has few effective noise samples, so a candidate must
-        remove much more than the floor there; a friction force balance, with thousands, little."""
-        if not self.floors or HOLDOUT not in self.floors:
-            return math.inf
-        rss = ev.rss(HOLDOUT)
-        best = -math.inf
-        for s in ev.signals:
-            floor = self.floors[HOLDOUT].get(s)
-            n = self.base_counts.get(s, 0)
-            if floor is None or not floor.rms > 0 or not n:
-                return math.inf
-            n_eff = max(floor.effective_fraction * floor.samples, 1.0)
-            gain = (self.base_rss[HOLDOUT][s] - rss[s]) / (n * floor.rms ** 2)
-            best = max(best, gain / (FLOOR_SIGMA * math.sqrt(2.0 / n_eff)))
-        return best
-
-    def _log_ratio(self, ev: Evaluation, part: str) -> float:
-        rss = ev.rss(part)
-        return float(sum(self.n_effective[part][s] * math.log(max(rss[s], RSS_FLOOR)
-                                                              / max(self.base_rss[part][s], RSS_FLOOR))
-                         for s in ev.signals))
-
-    def delta_bic(self, ev: Evaluation, k: int) -> float:
-        total = sum(self.n_effective[FIT].values())
-        return self._log_ratio(ev, FIT) + k * math.log(max(total, 2.0))
-
-    def holdout_log_ratio(self, ev: Evaluation) -> float:
-        return self._log_ratio(ev, HOLDOUT)
-
-    def relative(self, ev: Evaluation, part: str) -> float:
-        rss = ev.rss(part)
-        logs = [0.5 * math.log(max(rss[s], RSS_FLOOR) / max(self.base_rss[part][s], RSS_FLOOR)) for s in ev.signals]
-        return float(math.exp(sum(logs) / len(logs))) if logs else 1.0
-
-    def weights(self) -> dict[str, float]:
-        """1 / (base RSS): normalises each signal's residual to the current model's misfit."""
-        return {s: 1.0 / max(self.base_rss[FIT][s], RSS_FLOOR) for s in self.base.signals}
-
-
-@dataclass
-class CandidateFit:
-    candidate: Candidate
-    effect: Effect
-    calibration: dict[str, float]
-    evaluation: Evaluation | None
-    delta_bic: float
-    holdout_log_ratio: float
-    relative_fit: float
-    relative_holdout: float
-    evaluations: int
-    skipped: str = ""
-    equivalent_to: list[str] = field(default_factory=list)
-    polished: bool = True
-    floor_significance: float = math.inf                  # Scorer.floor_significance (>= 1 to pass)
-    flags: list[str] = field(default_factory=list)       # plausibility: implausible sizes, values at a bound
-    implausible: bool = False
-    profile_only: bool = False        # wins only on held-out data with the fit sessions' own excitation
-    per_session: dict = field(default_factory=dict)      # held-out session -> {signal: RMSE}
-
-    @property
-    def label(self) -> str:
-        return self.candidate.label
-
-    @property
-    def score(self) -> float:
-        return self.delta_bic + self.holdout_log_ratio
-
-    def sort_key(self) -> tuple:
-        if self.skipped or self.evaluation is None:
-            return (1, math.inf, self.label)
-        return (0, *rank_key(self.score, self.label))
-
-    def passes(self) -> bool:
-        return (not self.skipped and self.delta_bic <= -BIC_MARGIN
-                and self.relative_holdout <= 1.0 - HOLDOUT_MARGIN and self.floor_significance >= 1.0)
-
-    def eligible(self) -> bool:
-        """Passes, can be written into the model, and does not win only on the fit sessions' excitation."""
-        return self.passes() and self.candidate.selectable and not self.profile_only
-
-
-@dataclass
-class State:
-    """The model so far: selected effects (with values) and the calibrated base parameters."""
-
-    effects: tuple[Effect, ...]
-    calibration: dict[str, float]
-    evaluation: Evaluation
-
-
-def _normalised(ev: Evaluation, weights: Mapping[str, float]) -> np.ndarray:
-    parts = [np.sqrt(weights[s]) * v for s, v in ev.residual_vector(FIT).items()]
-    return np.concatenate(parts) if parts else np.zeros(0)
-
-
-def rejected_vector(size: int) -> np.ndarray:
-    """What a least-squares search sees where the model rejects its parameters: a finite cost far above the
-    current model's (whose normalised residual has a mean square of 1 per signal), so the search steps back."""
-    return np.full(size, REJECTED_RESIDUAL)
 
 
 def diagnostic_seeds(cand: Candidate, diagnostics: Mapping[str, dict]) -> list[float]:
@@ -519,24 +336,6 @@ def fit_all(fitter: CandidateFitter, candidates: list[Candidate], progress=None)
     return fits
 
 
-def mark_equivalents(fits: list[CandidateFit], model: SessionModel, weights: Mapping[str, float]) -> None:
-    """Candidates whose fitted models predict (nearly) the same: the data cannot tell them apart."""
-    usable = [f for f in fits if f.evaluation is not None and not f.skipped]
-    vectors = {f.label: _normalised(f.evaluation, weights) for f in usable}
-    n_signals = max(len(model.signals), 1)
-    for f in usable:
-        for g in usable:
-            if g is f:
-                continue
-            a, b = vectors[f.label], vectors[g.label]
-            if a.size != b.size or a.size == 0:
-                continue
-            # normalised residuals: the current model's mean square is 1 per signal
-            diff = math.sqrt(float(np.sum((a - b) ** 2)) / n_signals)
-            if diff < EQUIVALENT and abs(f.relative_fit - g.relative_fit) < EQUIVALENT:
-                f.equivalent_to.append(g.label)
-
-
 def rank(fits: list[CandidateFit]) -> list[CandidateFit]:
     return sorted(fits, key=CandidateFit.sort_key)
 
@@ -551,6 +350,8 @@ class Round:
     adequacy: dict = field(default_factory=dict)         # part -> {signal: assessment} of the state
     choice: list[str] = field(default_factory=list)      # why the selection is what it is (one line each)
     floors: dict = field(default_factory=dict)           # part -> {signal: NoiseFloor}
+    same_term: list = field(default_factory=list)        # equivalence.same_term_pairs of the leading candidates
+    stopped: str = ""                                    # why no further round was run after this one
 
 
 @dataclass
@@ -589,120 +390,6 @@ def calibrate_base(model: SessionModel, effects: tuple[Effect, ...] = ()) -> dic
     return {d.key: d.from_unit(x) for d, x in zip(dims, res.x)}
 
 
-# ---- stepwise selection with joint refits -------------------------------------------------------------------
-# Plain forward selection adds one effect at a time and keeps the ones selected before at their values. When two
-# effects act together, the first one fitted alone absorbs part of the second one's residual (a pressure gain
-# fitted without the hub encoder delay leans on the delay's share of the hub error), and on a force balance a
-# sensor effect on one channel stands in for the same effect on another (p_A s_A - p_B s_B: a rodless gain and
-# a rod-side gain move the force alike over one swing). Then no second effect passes on top of the first. So
-# each round's best candidate is also fitted jointly with every selected effect's parameters free, and with
-# the last selected effect replaced by each of its alternatives: the passing candidates of its round that were
-# equivalent to it or are the same extension on another channel (fitted by least squares first: the scan's
-# coarse points can miss a sharp minimum). The variants are scored against the current model like any
-# candidate and ranked with them.
-ALTERNATIVES = 4               # alternatives kept per selected effect (the best-scored ones)
-JOINT_NFEV = 30                # least-squares evaluations of a joint refit (each a simulation when expensive)
-
-
-@dataclass
-class JointFit(CandidateFit):
-    """A candidate fitted together with the selected effects (their values refitted; one maybe replaced)."""
-
-    effects: tuple[Effect, ...] = ()         # the whole new set: refitted selected effects + the candidate
-    replaced: str = ""                       # label of the selected effect an alternative replaced
-    added_params: int = 0
-
-    def variant(self) -> str:
-        return f"joint, {self.replaced} -> {self.effects[-2].label}" if self.replaced else "joint"
-
-    @property
-    def label(self) -> str:
-        # its own label: the plain fit of the same candidate is ranked beside it
-        return f"{self.candidate.label} ({self.variant()})"
-
-
-def _normalised_vector(records, signals, weights) -> np.ndarray:
-    parts = [np.sqrt(weights[s]) * np.concatenate([r.residual(s) for r in records]) for s in signals]
-    return np.concatenate(parts) if parts else np.zeros(0)
-
-
-def joint_fit(model: SessionModel, state: State, scorer: Scorer, members: list[tuple[Candidate, Effect]],
-              calibration: dict[str, float], added_params: int, replaced: str = "") -> JointFit | None:
-    """Bounded least squares over every member's parameters (and the calibrated base parameters) from their
-    current values; the last member is the candidate. None if the model cannot be run there."""
-    from scipy.optimize import least_squares
-
-    weights = scorer.weights()
-    size = _normalised(state.evaluation, weights).size
-    cal_dims = list(model.calibration_dimensions)
-    layout = [(i, d) for i, (c, _) in enumerate(members) for d in c.dimensions]
-    cheap = all(model.is_cheap(c) for c, _ in members)
-
-    def unpack(u):
-        values: list[list[float]] = [[] for _ in members]
-        for (i, d), x in zip(layout, u[:len(layout)]):
-            values[i].append(d.from_unit(x))
-        effects = tuple(c.effect(v) for (c, _), v in zip(members, values))
-        cal = dict(calibration)
-        for d, x in zip(cal_dims, u[len(layout):]):
-            cal[d.key] = d.from_unit(x)
-        return effects, cal
-
-    def vector(u):
-        effects, cal = unpack(u)
-        try:
-            vec = _normalised_vector(model.predict(effects, cal, FIT), model.signals, weights)
-        except model_rejects():
-            return rejected_vector(size)
-        return vec if vec.size == size and np.all(np.isfinite(vec)) else rejected_vector(size)
-
-    u0 = np.array([d.to_unit(members[i][1].value(d.key)) for i, d in layout] +
-                  [d.to_unit(calibration.get(d.key, d.neutral)) for d in cal_dims])
-    u0 = np.clip(u0, 1e-9, 1.0 - 1e-9)
-    start_evals = model.evaluations
-    try:
-        start_cost = float(np.sum(np.square(vector(u0))))
-        res = least_squares(vector, u0, bounds=(0.0, 1.0), x_scale=1.0, diff_step=1e-4 if cheap else 1e-2,
-                            method="trf", max_nfev=JOINT_NFEV)
-        u = res.x if 2.0 * res.cost < start_cost else u0
-        effects, cal = unpack(u)
-        ev = evaluate(model, effects, cal)
-    except (ValueError, *model_rejects()):
-        return None     # a degenerate Jacobian, or no point of the search the model can run
-    cand = members[-1][0]
-    return JointFit(cand, effects[-1], cal, ev, scorer.delta_bic(ev, added_params), scorer.holdout_log_ratio(ev),
-                    scorer.relative(ev, FIT), scorer.relative(ev, HOLDOUT), model.evaluations - start_evals,
-                    floor_significance=scorer.floor_significance(ev), effects=effects, replaced=replaced,
-                    added_params=added_params)
-
-
-def _alternatives(model: SessionModel, state: State, scorer: Scorer, fits: list[CandidateFit],
-                  chosen: CandidateFit, by_label: dict[str, Candidate]) -> list[tuple[Candidate, Effect]]:
-    """The candidates of the chosen one's round that could stand in for it: the ones equivalent to it (or that
-    the session model names as acting alike), and the same extensions on other channels (the data told the channel least well); each fitted by least squares on
-    top of the state, kept if it passes; best first."""
-    related = getattr(model, "related_candidates", None)
-    equivalent = set(chosen.equivalent_to) | (related(chosen.candidate) if related else set())
-    names = {chosen.candidate.name} | {f.candidate.name for f in fits if f.label in equivalent}
-    out = []
-    for f in fits:
-        if f is chosen or isinstance(f, JointFit) or f.candidate.label == chosen.candidate.label or \
-                not f.candidate.selectable:
-            continue
-        if not (f.label in equivalent or f.candidate.name in names):
-            continue
-        base = [(by_label[e.label], e) for e in state.effects]
-        polished = joint_fit(model, state, scorer, [*base, (f.candidate, f.effect)], f.calibration,
-                             f.candidate.n_params)
-        best = polished if polished is not None and (f.evaluation is None or polished.score < f.score) else f
-        if best.passes():
-            out.append((rank_key(best.score, best.label), (best.candidate, best.effect)))
-    return [m for _, m in sorted(out, key=lambda entry: entry[0])[:ALTERNATIVES]]
-
-
-def _effects_of(fit: CandidateFit, state: State) -> tuple[Effect, ...]:
-    return fit.effects if isinstance(fit, JointFit) else (*state.effects, fit.effect)
-
 
 def residual_floors(model: SessionModel, evaluation: Evaluation) -> dict:
     """Noise floors from the residual's own high-frequency part, for a session model without a replay."""
@@ -731,6 +418,7 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
     """Forward selection (search.py) over the candidates of every source (sources/), whose rounds also try each
     round's best candidate jointly with the selected effects and with the last selected one replaced by its
     alternatives (see the note above). `open_world` False: the catalogue only."""
+    from .adequacy import verdict
     from .diagnostics import diagnose
     from .plausibility import annotate, choose
     from .sources import catalogue, propose_all
@@ -743,8 +431,15 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
     rounds: list[Round] = []
     alternatives: list[tuple[Candidate, Effect]] = []
     for _ in range(max_effects):
-        diagnostics = diagnose(state.evaluation.fit, model.variables(FIT, state.evaluation.fit), model.signals)
         adequacy = assess_state(model, state, floors)
+        explained = verdict(adequacy[FIT], bool(state.effects))
+        if explained["verdict"] == "explained" and rounds:
+            # stop at the floor: --max-effects is a cap, and what is left is noise (any further "gain" fits it)
+            rounds[-1].stopped = (f"stopped: with {', '.join(e.label for e in state.effects)} the model is explained "
+                                  f"({explained['text'].removeprefix('explained: ')}): nothing more is selected")
+            rounds[-1].choice.append(rounds[-1].stopped)
+            break
+        diagnostics = diagnose(state.evaluation.fit, model.variables(FIT, state.evaluation.fit), model.signals)
         scorer = Scorer(state.evaluation, floors)
         fitter = CandidateFitter(model, state, scorer, diagnostics)
         proposals = propose_all(model, state, context) if open_world else [catalogue.propose(model, state, context)]
@@ -771,9 +466,15 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
             if progress:
                 progress(f"{lead.label} (joint)")
             fits = rank([*fits, *(v for v in variants if v is not None)])
-        mark_equivalents(fits, model, scorer.weights())
+        same_term = mark_equivalents(fits, model, scorer.weights(), state)
         annotate(fits, model, state, scorer)
-        best, choice = choose(fits)
+        if explained["verdict"] == "explained":
+            # the current model is already at the floor: report the candidates, select none (not even a plausible
+            # one: its gain is a fit of the noise)
+            best, choice = None, [f"the current model is explained ({explained['text'].removeprefix('explained: ')})"
+                                  f": nothing is selected"]
+        else:
+            best, choice = choose(fits)
         if best is not None and not isinstance(best, JointFit) and not model.is_cheap(best.candidate):
             finer = fitter.refine_finalist(best)
             if finer is not best:
@@ -782,7 +483,8 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
                 if finer.eligible():
                     fits = [finer if f is best else f for f in fits]
                     best = finer
-        rounds.append(Round(state, diagnostics, fits, best, proposals, adequacy, choice, floors))
+        choice += [p["text"] for p in same_term]
+        rounds.append(Round(state, diagnostics, fits, best, proposals, adequacy, choice, floors, same_term))
         if best is None:
             break
         alternatives = _alternatives(model, state, scorer, fits, best, by_label) \

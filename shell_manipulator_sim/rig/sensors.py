@@ -135,6 +135,10 @@ def measure(signal: str, t_dense: np.ndarray, values_dense: np.ndarray, sensors:
     rate = channel_rate(signal, sensors, session_rate)
     t_sample = sample_instants(duration, rate, daq, seed)
     # the physical value the sensor sees; before the start the rig was at rest in its initial state
+    if effect.lag > 0.0:
+        from ..measure.transforms import first_order_lag
+
+        values_dense = first_order_lag(t_dense, values_dense, effect.lag)     # a filter or a slow transducer
     physical = np.interp(t_sample - effect.delay, t_dense, values_dense)
     physical = effect.scale * physical + effect.offset
     reading = read_sensor(signal, physical, sensors, _stream(seed, signal, 1))

@@ -10,13 +10,18 @@ coefficient in physical units and the effect it stands for (e.g. 6.31 kg x accel
 6.31 kg larger than the rig terms say); a term without a named effect is reported as "structure without a
 named effect", never dropped.
 
+Beside the session's library, terms built from the current model's own prediction F (any session with a position):
+lagged inputs -- F(t - T) - F(t) (a delay of the compared channel, sensor_delay) and F - L_tau[F] (a first-order
+lag, sensor_lag), T and tau a share of what the session supports -- and position harmonics at the residual's
+strongest period along the stroke (periodic.py's scan), F sin(2 pi x / P) and F cos(2 pi x / P) (a friction
+ripple, position_periodic_friction). Each is mapped to its effect like the library's terms.
+
 The residual model is a candidate like the others (scored on the fit and held-out data alike) but it is not
 selectable: it is no change of the physical model. Its named terms point the parameter source to the
 parameters they stand for, which are then fitted as parameters.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,6 +90,48 @@ def fit_terms(columns: dict[str, np.ndarray], residual: np.ndarray, thin: int, f
     return chosen, coef, max(share, 0.0)
 
 
+def model_form_terms(model, state, signal: str) -> tuple[list[Term], dict[str, np.ndarray]]:
+    """Lagged inputs and position harmonics of the current prediction (module text): (terms, columns)."""
+    from ...measure.transforms import first_order_lag
+    from .periodic import scan_periods
+
+    records = state.evaluation.fit
+    if not records or any(r.predicted[signal].size < 8 for r in records):
+        return [], {}
+    reach = float(model.delay_reach()) if hasattr(model, "delay_reach") else 0.05
+    shift, tau = 0.5 * reach, 0.25 * reach
+    lagged, low = [], []
+    for rec in records:
+        t, f = rec.time(signal), rec.predicted[signal]
+        lagged.append(np.interp(t - shift, t, f) - f)
+        low.append(f - first_order_lag(t, f, tau))
+    terms = [Term(f"F(t-{1e3 * shift:.0f} ms)-F", f"the prediction {1e3 * shift:.0f} ms earlier minus now", "1",
+                  "a delay of the compared channel (sensor_delay)", "", "about {v:+.3g} of a "
+                  f"{1e3 * shift:.0f} ms delay"),
+             Term(f"F-L{1e3 * tau:.0f}ms[F]", f"the prediction minus its {1e3 * tau:.0f} ms first-order lag", "1",
+                  "a first-order lag of the compared channel (sensor_lag)", "", "about {v:+.3g} of a "
+                  f"{1e3 * tau:.0f} ms lag")]
+    columns = {terms[0].name: np.concatenate(lagged), terms[1].name: np.concatenate(low)}
+    variables = model.variables(FIT, records)
+    if variables and all("position" in v and v["position"].size == r.predicted[signal].size
+                         for v, r in zip(variables, records)):
+        x = np.concatenate([v["position"] for v in variables])
+        pred = np.concatenate([r.predicted[signal] for r in records])
+        residual = np.concatenate([r.residual(signal) for r in records])
+        steps = [float(np.median(np.abs(np.diff(v["position"])))) for v in variables if v["position"].size > 1]
+        found = scan_periods(x, residual - residual.mean(), pred, float(np.median(steps)) if steps else 0.0)
+        if found:
+            mm = 1e3 * found["period"]
+            w = 2.0 * np.pi * x / found["period"]
+            for name, col in ((f"F sin(2 pi x/{mm:.3g} mm)", pred * np.sin(w)),
+                              (f"F cos(2 pi x/{mm:.3g} mm)", pred * np.cos(w))):
+                terms.append(Term(name, f"the prediction times a harmonic of the position, period {mm:.3g} mm",
+                                  "1", f"friction ripple along the stroke, period {mm:.3g} mm "
+                                  "(position_periodic_friction)", "", "relative amplitude {v:+.3g}"))
+                columns[name] = col
+    return terms, columns
+
+
 def propose(model, state, context) -> Proposal:
     library = getattr(model, "regressor_library", None)
     if library is None:
@@ -95,6 +142,9 @@ def propose(model, state, context) -> Proposal:
         return Proposal(RESIDUAL_MODEL, notes=["residual model: one compared signal only"])
     (signal,) = model.signals
     columns = model.regressors(FIT, state)
+    extra_terms, extra_columns = model_form_terms(model, state, signal)
+    terms.update({t.name: t for t in extra_terms})
+    columns = {**columns, **extra_columns}
     residual = np.concatenate([r.residual(signal) for r in state.evaluation.fit])
     floor = context.floors[FIT][signal]
     thin = max(1, int(round(1.0 / max(floor.effective_fraction, 1e-3))))
@@ -102,23 +152,33 @@ def propose(model, state, context) -> Proposal:
     if not chosen:
         return Proposal(RESIDUAL_MODEL, report={"terms": [], "explained": 0.0},
                         notes=["residual model: no term selected (the residual has no structure the library names)"])
-    rows, dims, causes = [], [], []
+    rows, dims, causes, scored = [], [], [], []
+    library_names = set(columns) - set(extra_columns)
     for name, c in zip(chosen, coef):
         t = terms[name]
         rows.append({"term": name, "coefficient": float(c), "unit": t.unit, "effect": t.effect or None,
                      "parameter": t.parameter or None, "text": t.describe(float(c))})
-        span = max(4.0 * abs(float(c)), 1e-12)
-        dims.append(Dimension(name, -span, span, 0.0))
         if t.parameter:
             causes.append(t.parameter)
+        if name in library_names:
+            # (the prediction-built terms are named here; the scored candidate holds the session's own terms, which
+            # its prediction can add)
+            span = max(4.0 * abs(float(c)), 1e-12)
+            dims.append(Dimension(name, -span, span, 0.0))
+            scored.append((name, float(c)))
     unnamed = [r["term"] for r in rows if not r["effect"]]
-    cand = Candidate(NAME, tuple(dims), "", RESIDUAL_MODEL, title="data-driven residual model: " +
-                     " ".join(f"{c:+.3g} {terms[n].unit} x {n}" for n, c in zip(chosen, coef)),
-                     units=tuple((n, terms[n].unit) for n in chosen), causes=tuple(causes),
-                     seeds=(tuple(float(c) for c in coef),), selectable=False)
+    cands = []
+    if scored:
+        cands.append(Candidate(NAME, tuple(dims), "", RESIDUAL_MODEL, title="data-driven residual model: " +
+                               " ".join(f"{c:+.3g} {terms[n].unit} x {n}" for n, c in scored),
+                               units=tuple((n, terms[n].unit) for n, _ in scored), causes=tuple(causes),
+                               seeds=(tuple(c for _, c in scored),), selectable=False))
     notes = [f"residual model ({100 * share:.0f} % of the residual variance): " + "; ".join(r["text"] for r in rows)]
     if unnamed:
-        notes.append(f"residual model: structure without a named effect: {', '.join(unnamed)}")
+        from ..adequacy import structure_text
+
+        notes.append(f"residual model: structure without a named effect: {', '.join(unnamed)}; "
+                     + structure_text(state.evaluation.fit, model.variables(FIT, state.evaluation.fit), signal))
     report = {"terms": rows, "explained": share, "thinned_by": thin, "library": sorted(terms),
               "parameters": sorted(set(causes)), "unnamed": unnamed}
-    return Proposal(RESIDUAL_MODEL, [cand], report, notes)
+    return Proposal(RESIDUAL_MODEL, cands, report, notes)
