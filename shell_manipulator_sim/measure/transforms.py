@@ -96,19 +96,23 @@ def first_order_lag(t: np.ndarray, values: np.ndarray, tau: float) -> np.ndarray
     values = np.asarray(values, dtype=float)
     if tau <= 0.0 or values.size < 2:
         return values
-    from scipy.signal import lfilter
+    from scipy.signal import lfilter, lfilter_zi
 
     dt = np.diff(np.asarray(t, dtype=float))
     step = float(np.median(dt))
     if np.allclose(dt, step, rtol=1e-3, atol=0.0):
+        # first-order hold: y_k = a y_(k-1) + b0 x_k + b1 x_(k-1), exact for x linear between the samples
         a = math.exp(-step / tau)
-        y, _ = lfilter([1.0 - a], [1.0, -a], values, zi=[a * values[0]])
+        k = tau / step * (1.0 - a)
+        b = [1.0 - k, k - a]
+        y, _ = lfilter(b, [1.0, -a], values, zi=lfilter_zi(b, [1.0, -a]) * values[0])
         return y
     out = np.empty_like(values)
     out[0] = values[0]
-    decay = np.exp(-dt / tau)
-    for k in range(1, values.size):
-        out[k] = decay[k - 1] * out[k - 1] + (1.0 - decay[k - 1]) * values[k]
+    a = np.exp(-dt / tau)
+    k = tau / dt * (1.0 - a)
+    for i in range(1, values.size):
+        out[i] = a[i - 1] * out[i - 1] + (1.0 - k[i - 1]) * values[i] + (k[i - 1] - a[i - 1]) * values[i - 1]
     return out
 
 

@@ -38,6 +38,7 @@ WHITE = 0.5
 MINOR = 0.15
 MAX_LAG_S = 0.05
 LJUNG_BOX_LAGS = 20
+NEAR_FLOOR = 1.5            # residual RMS within this factor of the floor: adequate (no implausible candidate on top)
 PEAK_SHARE = 0.2            # a spectral peak with this share of the residual power is named in the verdict
 
 
@@ -192,6 +193,12 @@ def noise_like(entry: Mapping) -> bool:
 def assess(records, variables, signals, floors: Mapping) -> dict:
     """{signal: assessment} (module text)."""
     return {s: assess_signal(records, variables, s, floors[s]) for s in signals}
+
+
+def adequate(assessment: Mapping[str, dict]) -> bool:
+    """The current model is adequate: every signal at its floor (noise_like) or within NEAR_FLOOR times it. An
+    implausible candidate is never selected on top of an adequate model (what it gains is a fit of little)."""
+    return bool(assessment) and all(noise_like(e) or e["ratio"] <= NEAR_FLOOR for e in assessment.values())
 
 
 def verdict(assessment: Mapping[str, dict], selected: bool) -> dict:

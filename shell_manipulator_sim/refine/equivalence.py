@@ -27,7 +27,8 @@ from .scoring import CandidateFit, State, _normalised
 from .session import SessionModel
 
 EQUIVALENT = 0.05              # two fitted models closer than this (normalised rms difference) are equivalent
-COLLINEAR = 0.97               # |cos| of the two corrections from which they are the same term
+COLLINEAR = 0.97               # |cos| of the two corrections from which they are equivalent (one stands in for the other)
+SAME_TERM = 0.9                # ... from which the report calls them one term on these data
 SECOND_LEVEL = 0.15            # sessions whose mean pressure sums differ by this share are at two levels
 
 SECOND_PRESSURE = "a session at a second pressure level"
@@ -77,6 +78,10 @@ def telling_session(a: CandidateFit, b: CandidateFit, levels: int) -> tuple[str,
     """(why they are alike, the session that would tell them apart)."""
     fa, fb = _family(a), _family(b)
     pair = {fa, fb}
+    if a.candidate.name == b.candidate.name and a.candidate.signal != b.candidate.signal:
+        return ("the same sensor effect on two channels of one force balance: only their relative timing or gain "
+                "shows", "a session with a reference for one of the channels (a known force or a calibrated "
+                "transducer)")
     if "pressure" in pair and len(pair) == 2 and levels <= 1:
         return ("at one pressure level a pressure term is a constant force on top of the calibrated friction",
                 SECOND_PRESSURE)
@@ -97,18 +102,23 @@ def _correction(fit: CandidateFit, base: np.ndarray, weights: Mapping[str, float
 
 
 def mark_equivalents(fits: list[CandidateFit], model: SessionModel, weights: Mapping[str, float],
-                     state: State | None = None) -> list[dict]:
-    """Mark candidates whose fitted models predict (nearly) the same (module text); return the pairs among the
-    passing ones (and the round's best) with why they are alike and the session that would tell them apart."""
+                     state: State | None = None) -> None:
+    """Mark candidates whose fitted models predict (nearly) the same (module text), and keep for every passing one
+    the collinearity of its correction with the others' (same_term_pairs)."""
     usable = [f for f in fits if f.evaluation is not None and not f.skipped]
     vectors = {id(f): _normalised(f.evaluation, weights) for f in usable}
     base = _normalised(state.evaluation, weights) if state is not None else None
     n_signals = max(len(model.signals), 1)
-    corrections = {}
-    if base is not None:
-        for f in usable:
-            if vectors[id(f)].size == base.size:
-                corrections[id(f)] = vectors[id(f)] - base
+    corrections = {id(f): vectors[id(f)] - base for f in usable
+                   if base is not None and vectors[id(f)].size == base.size}
+
+    def collinearity(f, g) -> float:
+        if id(f) not in corrections or id(g) not in corrections:
+            return 0.0
+        ca, cb = corrections[id(f)], corrections[id(g)]
+        na, nb = float(np.linalg.norm(ca)), float(np.linalg.norm(cb))
+        return abs(float(ca @ cb)) / (na * nb) if na > 0 and nb > 0 else 0.0
+
     for f in usable:
         for g in usable:
             if g is f or g.label in f.equivalent_to:
@@ -118,37 +128,41 @@ def mark_equivalents(fits: list[CandidateFit], model: SessionModel, weights: Map
                 continue
             # normalised residuals: the current model's mean square is 1 per signal
             diff = math.sqrt(float(np.sum((a - b) ** 2)) / n_signals)
-            alike = diff < EQUIVALENT
-            if not alike and id(f) in corrections and id(g) in corrections:
-                ca, cb = corrections[id(f)], corrections[id(g)]
-                na, nb = float(np.linalg.norm(ca)), float(np.linalg.norm(cb))
-                if na > 0 and nb > 0:
-                    alike = abs(float(ca @ cb)) / (na * nb) >= COLLINEAR
+            alike = diff < EQUIVALENT or collinearity(f, g) >= COLLINEAR
             if alike and abs(f.relative_fit - g.relative_fit) < EQUIVALENT:
                 f.equivalent_to.append(g.label)
-    return same_term_pairs(fits, model)
+    for f in usable:
+        if f.candidate.selectable and f.passes():
+            f.collinear = {g.label: collinearity(f, g) for g in usable if g is not f and g.candidate.selectable}
 
 
-def same_term_pairs(fits: list[CandidateFit], model: SessionModel) -> list[dict]:
-    """The pairs of the round's leading candidates (the best selectable one and every passing one) that are the
-    same term on these data, each once, best first."""
+def same_term_pairs(fits: list[CandidateFit], model: SessionModel, chosen: CandidateFit | None) -> list[dict]:
+    """The candidates that are one term on these data with the chosen one (or, with nothing chosen, the best
+    selectable one): collinear corrections (>= SAME_TERM) or equivalent predictions; not a friction law against
+    another candidate (a law is a family of terms, collinear with any reversal transient)."""
+    lead = chosen or next((f for f in fits if f.evaluation is not None and not f.skipped
+                           and f.candidate.selectable), None)
+    if lead is None:
+        return []
+    # a joint refit moves the selected effects too: compare the candidate's own (plain) fit
+    plain = next((f for f in fits if f.label == lead.candidate.label and f.collinear), None)
+    lead = plain or lead
     levels = pressure_levels(model)
-    by_label = {f.label: f for f in fits}
-    lead = [f for f in fits if f.evaluation is not None and not f.skipped and f.candidate.selectable]
-    leading = [f for f in lead if f.passes()] or lead[:1]
     out, seen = [], set()
-    for f in leading:
-        for label in f.equivalent_to:
-            g = by_label.get(label)
-            key = frozenset((f.candidate.label, label))
-            if g is None or key in seen or g.candidate.label == f.candidate.label or not g.candidate.selectable:
-                continue
-            if f.candidate.source == g.candidate.source == STRUCTURE:
-                continue        # two friction laws alike on these data: the ladder's own choice, not a confusion
-            seen.add(key)
-            why, session = telling_session(f, g, levels)
-            out.append({"candidates": [f.label, g.label], "why": why, "tells_apart": session,
-                        "pressure_levels": levels,
-                        "text": f"{f.label} and {g.label} are the same term on these data ({why}): {session} "
-                                f"would tell them apart"})
+    for g in fits:
+        if g is lead or g.evaluation is None or g.skipped or not g.candidate.selectable or not g.passes():
+            continue
+        if g.candidate.label == lead.candidate.label or g.candidate.label in seen:
+            continue
+        if STRUCTURE in (g.candidate.source, lead.candidate.source):
+            continue
+        cos = lead.collinear.get(g.label, 0.0)
+        if cos < SAME_TERM and g.label not in lead.equivalent_to:
+            continue
+        seen.add(g.candidate.label)
+        why, session = telling_session(lead, g, levels)
+        out.append({"candidates": [lead.label, g.label], "collinearity": cos, "why": why, "tells_apart": session,
+                    "pressure_levels": levels,
+                    "text": f"{lead.label} and {g.label} are the same term on these data (their corrections "
+                            f"collinear to {cos:.2f}: {why}): {session} would tell them apart"})
     return out

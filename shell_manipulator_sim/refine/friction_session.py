@@ -401,6 +401,10 @@ class FrictionSessionModel(SessionModel):
             for name in SENSOR_EXTENSIONS:
                 if name in enabled:
                     continue
+                if name == "sensor_lag" and not any(g != 0.0 for g in self.terms.measured_forces.values()):
+                    # a balance of pressures alone: a lag of a pressure channel takes up the conditioning's own
+                    # phase (a 4 ms lag of p_B gains 8 % held out on a clean emulated shell-cylinder session)
+                    continue
                 bounds = None
                 if name == "measurement_offset":
                     span = self._signal_span(signal)

@@ -165,6 +165,7 @@ class CandidateFit:
     implausible: bool = False
     profile_only: bool = False        # wins only on held-out data with the fit sessions' own excitation
     per_session: dict = field(default_factory=dict)      # held-out session -> {signal: RMSE}
+    collinear: dict = field(default_factory=dict)        # label -> |cos| of the two corrections (equivalence.py)
 
     @property
     def label(self) -> str:

@@ -48,7 +48,7 @@ from .scoring import (FLOOR_SIGMA, REJECTED_RESIDUAL, RSS_FLOOR, SCORE_DECIMALS,
                       rejected_vector)
 from .selection import BIC_MARGIN, HOLDOUT_MARGIN, model_rejects  # noqa: F401 (the rules, re-exported)
 from .session import FIT, HOLDOUT, SessionModel
-from .equivalence import EQUIVALENT, mark_equivalents  # noqa: F401 (re-exported)
+from .equivalence import EQUIVALENT, mark_equivalents, same_term_pairs  # noqa: F401 (re-exported)
 from .stepwise import JointFit, _alternatives, _effects_of, joint_fit  # noqa: F401 (re-exported)
 
 SKIP_FRACTION = 2e-3           # a candidate must remove this share of the normalised squared residual
@@ -61,6 +61,7 @@ FINAL_MOVES = 8                    # ... at most this many moves per step size
 PATTERN_STEPS = 6              # pattern search of an expensive candidate: 2 evaluations per step
 POLISH_TOP = 3                 # expensive candidates fitted locally after the scan (the best scanned ones)
 POLISH_PER_SOURCE = 2          # ... and the best scanned of each source
+RUNNERS_UP = 3                 # passing candidates of a round (other sources than the winner's) refitted jointly next
 
 
 
@@ -418,7 +419,7 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
     """Forward selection (search.py) over the candidates of every source (sources/), whose rounds also try each
     round's best candidate jointly with the selected effects and with the last selected one replaced by its
     alternatives (see the note above). `open_world` False: the catalogue only."""
-    from .adequacy import verdict
+    from .adequacy import NEAR_FLOOR, adequate, verdict
     from .diagnostics import diagnose
     from .plausibility import annotate, choose
     from .sources import catalogue, propose_all
@@ -430,6 +431,7 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
     by_label: dict[str, Candidate] = {}
     rounds: list[Round] = []
     alternatives: list[tuple[Candidate, Effect]] = []
+    runners_up: list[tuple[Candidate, Effect]] = []
     for _ in range(max_effects):
         adequacy = assess_state(model, state, floors)
         explained = verdict(adequacy[FIT], bool(state.effects))
@@ -463,10 +465,16 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
                 members = [*base[:-1], (alt_cand, alt_effect), (lead.candidate, lead.effect)]
                 added = k + alt_cand.n_params - by_label[last.label].n_params
                 variants.append(joint_fit(model, state, scorer, members, lead.calibration, added, last.label))
+            # the last round's runners-up, refitted with the selected effects free: the winner may have absorbed
+            # their share (a softer LuGre bristle takes up most of a force sensor's lag at the reversals)
+            for cand, effect in runners_up:
+                if cand.label != lead.candidate.label and cand.name not in selected_names:
+                    variants.append(joint_fit(model, state, scorer, [*base, (cand, effect)], state.calibration,
+                                              cand.n_params))
             if progress:
                 progress(f"{lead.label} (joint)")
             fits = rank([*fits, *(v for v in variants if v is not None)])
-        same_term = mark_equivalents(fits, model, scorer.weights(), state)
+        mark_equivalents(fits, model, scorer.weights(), state)
         annotate(fits, model, state, scorer)
         if explained["verdict"] == "explained":
             # the current model is already at the floor: report the candidates, select none (not even a plausible
@@ -475,6 +483,10 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
                                   f": nothing is selected"]
         else:
             best, choice = choose(fits)
+            if best is not None and best.implausible and adequate(adequacy[FIT]):
+                choice.append(f"{best.label} is not selected: its size is implausible and the current model is "
+                              f"adequate (within {NEAR_FLOOR:g}x the noise floor)")
+                best = None
         if best is not None and not isinstance(best, JointFit) and not model.is_cheap(best.candidate):
             finer = fitter.refine_finalist(best)
             if finer is not best:
@@ -483,11 +495,14 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
                 if finer.eligible():
                     fits = [finer if f is best else f for f in fits]
                     best = finer
+        same_term = same_term_pairs(fits, model, best)
         choice += [p["text"] for p in same_term]
         rounds.append(Round(state, diagnostics, fits, best, proposals, adequacy, choice, floors, same_term))
         if best is None:
             break
         alternatives = _alternatives(model, state, scorer, fits, best, by_label) \
             if len(rounds) < max_effects else []
+        runners_up = [(f.candidate, f.effect) for f in fits if f is not best and f.passes() and f.candidate.selectable
+                      and not isinstance(f, JointFit) and f.candidate.source != best.candidate.source][:RUNNERS_UP]
         state = State(_effects_of(best, state), best.calibration, best.evaluation)
     return state, rounds
