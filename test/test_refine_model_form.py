@@ -12,7 +12,8 @@ from shell_manipulator_sim.benchmarks.seal_sessions import RIPPLE_PERIOD, Seal, 
 from shell_manipulator_sim.params import load_params
 from shell_manipulator_sim.refine import refine_sessions
 
-LAW_KEYS = ("friction.model", "friction.film_form", "friction.zeta_reading", "effects.film_dynamics")
+LAW_KEYS = ("friction.model", "friction.film_form", "friction.zeta_reading", "effects.film_dynamics",
+            "friction.hysteresis")
 DURATION = 30.0
 
 

@@ -114,7 +114,7 @@ class SealCase:
     expected: tuple[str, ...] = ()       # labels / cause keys that count as naming it (empty: clean)
     levels: tuple[float, ...] = (3.0,)   # bar: one fit and two held-out sessions per level
     pressure_law: bool = True            # the seal's Coulomb level grows with the pressure (0.5 N/bar)
-    law: str = ""                        # an expected law upgrade by name (friction.model=<law>)
+    law: str = ""                        # an expected law upgrade by its label (e.g. friction.hysteresis=gms)
 
 
 SEAL_CASES = (
@@ -132,11 +132,12 @@ SEAL_CASES = (
     SealCase("S9", "drift", 0.006, "friction drifting +0.6 %/s", ("friction_drift",)),
     SealCase("S10", "drift", -0.004, "friction drifting -0.4 %/s, 5 bar", ("friction_drift",), levels=(5.0,)),
     SealCase("S11", "gms", 0.0, "GMS hysteresis (4 elements) in place of the LuGre bristle",
-             ("friction.model=gms",), law="gms"),
+             ("friction.hysteresis=gms",), law="friction.hysteresis=gms"),
     SealCase("C1", "clean", 0.0, "clean, 3 bar"),
     SealCase("C2", "clean", 0.0, "clean, 5 bar", levels=(5.0,)),
 )
-LAW_KEYS = ("friction.model", "friction.film_form", "friction.zeta_reading", "effects.film_dynamics")
+LAW_KEYS = ("friction.model", "friction.film_form", "friction.zeta_reading", "effects.film_dynamics",
+            "friction.hysteresis")
 
 
 def _is_law(entry: dict) -> bool:
@@ -198,11 +199,14 @@ def run_seal_case(case: SealCase, duration: float = 40.0, max_effects: int = 3) 
     from ..params import load_params
     from ..refine import refine_sessions
 
-    pending = bool(case.law)
+    pending = False
     if case.law:
-        from ..model.friction import MODELS
+        import dataclasses
 
-        pending = case.law not in MODELS
+        from ..params import Friction
+
+        key, _, value = case.law.partition("=")
+        pending = key.removeprefix("friction.") not in {f.name for f in dataclasses.fields(Friction)}
     fit, holdout = _seal_sessions(case, duration)
     wall, cpu = time.perf_counter(), time.process_time()
     run = refine_sessions(fit, holdout, load_params(), rig_terms="cylinder_seal", max_effects=max_effects)
@@ -212,7 +216,7 @@ def run_seal_case(case: SealCase, duration: float = 40.0, max_effects: int = 3) 
     s = r.signals[0]
     floor = (r.noise_floor_after or r.noise_floor)["holdout"][s]["rms"]
     if case.law:
-        named = any(f"friction.model={case.law}" == x for x in laws)
+        named = case.law in laws
         label = laws[0] if laws else label
     else:
         named = bool(set(case.expected) & keys) and selected

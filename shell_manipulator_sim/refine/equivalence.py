@@ -29,6 +29,9 @@ from .session import SessionModel
 EQUIVALENT = 0.05              # two fitted models closer than this (normalised rms difference) are equivalent
 COLLINEAR = 0.97               # |cos| of the two corrections from which they are equivalent (one stands in for the other)
 SAME_TERM = 0.9                # ... from which the report calls them one term on these data
+ALIKE = 0.6                    # ... or from this |cos| when they also fit the fit data alike (relative fit within
+ALIKE_FIT = 0.05               # ALIKE_FIT) and each removes at least ALIKE_GAIN of the fit RMSE
+ALIKE_GAIN = 0.2
 SECOND_LEVEL = 0.15            # sessions whose mean pressure sums differ by this share are at two levels
 
 SECOND_PRESSURE = "a session at a second pressure level"
@@ -157,12 +160,18 @@ def same_term_pairs(fits: list[CandidateFit], model: SessionModel, chosen: Candi
         if STRUCTURE in (g.candidate.source, lead.candidate.source):
             continue
         cos = lead.collinear.get(g.label, 0.0)
-        if cos < SAME_TERM and g.label not in lead.equivalent_to:
+        alike = (cos >= ALIKE and abs(lead.relative_fit - g.relative_fit) <= ALIKE_FIT
+                 and max(lead.relative_fit, g.relative_fit) <= 1.0 - ALIKE_GAIN)
+        if cos < SAME_TERM and not alike and g.label not in lead.equivalent_to:
             continue
         seen.add(g.candidate.label)
         why, session = telling_session(lead, g, levels)
         out.append({"candidates": [lead.label, g.label], "collinearity": cos, "why": why, "tells_apart": session,
                     "pressure_levels": levels,
+                    "relative_fit": [lead.relative_fit, g.relative_fit],
+                    "relative_holdout": [lead.relative_holdout, g.relative_holdout],
                     "text": f"{lead.label} and {g.label} are the same term on these data (their corrections "
-                            f"collinear to {cos:.2f}: {why}): {session} would tell them apart"})
+                            f"collinear to {cos:.2f}, fit RMSE x{lead.relative_fit:.3g} and x{g.relative_fit:.3g}: "
+                            f"{why}): {session} would tell them apart (held out: x{lead.relative_holdout:.3g} and "
+                            f"x{g.relative_holdout:.3g})"})
     return out

@@ -421,6 +421,10 @@ class FrictionSessionModel(SessionModel):
                 out.append(cand)
         return out
 
+    def sample_period(self) -> float:
+        """The records' grid step [s] (the time resolution of a sensor delay or lag)."""
+        return float(self.records[0].data.dt)
+
     def delay_reach(self) -> float:
         """How long a sensor delay or lag the sessions can show: DELAY_SHARE of the median time between
         reversals of the motion (a longer one mixes up the strokes), within the registry's range."""

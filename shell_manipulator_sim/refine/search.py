@@ -414,6 +414,18 @@ def assess_state(model: SessionModel, state: State, floors: dict) -> dict:
                          model.signals, floors[part]) for part in (FIT, HOLDOUT)}
 
 
+def _below_resolution(model: SessionModel, fit: CandidateFit) -> str:
+    """Why a sensor delay or lag shorter than the record's sample period is no finding ("" if it is longer): below
+    the data's time resolution it is the conditioning's phase (filters, differentiators), not a sensor's."""
+    period = model.sample_period() if hasattr(model, "sample_period") else 0.0
+    if fit.candidate.name not in ("sensor_delay", "sensor_lag") or not period > 0.0:
+        return ""
+    (key,) = fit.effect.params
+    value = abs(fit.effect.value(key))
+    return (f"its {key} {1e3 * value:.3g} ms is below the record's sample period {1e3 * period:.3g} ms (the "
+            f"conditioning's phase)") if value < period else ""
+
+
 def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[str], None] | None = None,
                open_world: bool = True) -> tuple[State, list[Round]]:
     """Forward selection (search.py) over the candidates of every source (sources/), whose rounds also try each
@@ -468,7 +480,9 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
             # the last round's runners-up, refitted with the selected effects free: the winner may have absorbed
             # their share (a softer LuGre bristle takes up most of a force sensor's lag at the reversals)
             for cand, effect in runners_up:
-                if cand.label != lead.candidate.label and cand.name not in selected_names:
+                # (where an evaluation is cheap: each joint refit costs JOINT_NFEV of them)
+                if cand.label != lead.candidate.label and cand.name not in selected_names and \
+                        all(model.is_cheap(c) for c, _ in [*base, (cand, effect)]):
                     variants.append(joint_fit(model, state, scorer, [*base, (cand, effect)], state.calibration,
                                               cand.n_params))
             if progress:
@@ -483,10 +497,12 @@ def run_search(model: SessionModel, max_effects: int = 1, progress: Callable[[st
                                   f": nothing is selected"]
         else:
             best, choice = choose(fits)
-            if best is not None and best.implausible and adequate(adequacy[FIT]):
-                choice.append(f"{best.label} is not selected: its size is implausible and the current model is "
-                              f"adequate (within {NEAR_FLOOR:g}x the noise floor)")
-                best = None
+            if best is not None and adequate(adequacy[FIT]):
+                why = "its size is implausible" if best.implausible else _below_resolution(model, best)
+                if why:
+                    choice.append(f"{best.label} is not selected: {why}, and the current model is adequate (within "
+                                  f"{NEAR_FLOOR:g}x the noise floor)")
+                    best = None
         if best is not None and not isinstance(best, JointFit) and not model.is_cheap(best.candidate):
             finer = fitter.refine_finalist(best)
             if finer is not best:
