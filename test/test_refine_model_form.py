@@ -14,7 +14,7 @@ from shell_manipulator_sim.refine import refine_sessions
 
 LAW_KEYS = ("friction.model", "friction.film_form", "friction.zeta_reading", "effects.film_dynamics",
             "friction.hysteresis")
-DURATION = 30.0
+DURATION = 40.0         # s per session, as the benchmark's seal cases
 
 
 def _run(effect: str, magnitude: float, levels=(3.0,), max_effects: int = 3, seal: Seal | None = None):

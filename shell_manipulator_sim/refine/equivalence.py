@@ -6,9 +6,9 @@ corrections they make to the current model's prediction are collinear (|cos| >= 
 data cannot tell them apart; the report says so and names what would:
 
 * a pressure term (pressure-dependent friction, a pressure sensor's gain, zero or delay, an effective area)
-  against one that is not, while the sessions hold one pressure level: at one constant pressure a pressure
-  gain is a constant force, and with the calibrated Coulomb level and offset it moves the friction like any
-  term that only the direction of motion switches -> "a session at a second pressure level";
+  against one that is not, while the sessions hold one pressure level: there the pressure varies only with the
+  motion (a regulator's swing), its mean is a constant force the calibrated offset takes, and a pressure term
+  moves the friction like a term of the motion -> "a session at a second pressure level";
 * a sensor delay or lag against a gain or a level (a force error proportional to the rate of change against
   one proportional to the force): -> "a session at another speed (other stroke rates or reversal times)";
 * a position term (along the stroke) against a time term (drift) -> "a session with another stroke range or
@@ -86,8 +86,8 @@ def telling_session(a: CandidateFit, b: CandidateFit, levels: int) -> tuple[str,
                 "shows", "a session with a reference for one of the channels (a known force or a calibrated "
                 "transducer)")
     if "pressure" in pair and len(pair) == 2 and levels <= 1:
-        return ("at one pressure level a pressure term is a constant force on top of the calibrated friction",
-                SECOND_PRESSURE)
+        return ("at one pressure level the pressure varies only with the motion (the regulator's swing), so a "
+                "pressure term acts as a term of the motion", SECOND_PRESSURE)
     if "rate" in pair and pair & {"gain", "pressure", "other"}:
         return ("a delay's force error follows the force's rate of change, which these strokes make proportional "
                 "to the force itself", OTHER_SPEED)
