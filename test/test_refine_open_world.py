@@ -269,9 +269,9 @@ def test_parameter_source_names_the_viscous_coefficient(viscous_run):
     assert not rows["friction.tau_h0"]["visible"] and rows["friction.tau_h0"]["effect_at_plausible"][SIGNAL] < 0.01
     assert rows["friction.k2"]["visible"] and rows["friction.k2"]["explained"] > 0.95
     assert any(n.startswith("not observable in these data") and "friction.tau_h0" in n for n in params["notes"])
-    # round 2 ran on top of k2 and selected nothing: the rest is noise
-    assert len(r.rounds) == 2 and r.rounds[1]["selected"] is None and r.rounds[1]["base_effects"] == ["friction.k2"]
-    assert r.rounds[1]["verdict_before"]["verdict"] == "explained"
+    # with k2 the model is explained: the search stops there (--max-effects 2 is a cap), and says so
+    assert len(r.rounds) == 1 and r.rounds[0]["stopped"].startswith("stopped: with friction.k2 the model is explained")
+    assert r.rounds[0]["stopped"] in r.selection_notes
     json.dumps(r.to_json())
 
 
