@@ -83,9 +83,11 @@ def test_seal_friction_pressure_dependence_is_found_on_held_out_pressures(seal_b
     # friction grows with the chamber pressure (README: 10.7 N at 1 bar to 36.8 N at 7 bar for Kidney_lc)
     growth = (1 + c * (7e5 - reference)) / (1 + c * (1e5 - reference))
     assert growth > 1.5
-    # the held-out pressures' error falls
+    # the held-out pressures' error falls (by 19 %: a second effect, a 16 % rodless-pressure gain predicted forward,
+    # took it to -32 % before issue 21 by rescaling the compared force itself; a pressure gain is now undone where
+    # a measured force carries the compared force's units, and gains nothing)
     before, after = r.holdout_error_before[SIGNAL]["rmse"], r.holdout_error_after[SIGNAL]["rmse"]
-    assert after < 0.7 * before
+    assert after < 0.85 * before
     # each selection passed both margins, and the pressure dependence alone also lowers the held-out error
     for rnd in r.rounds:
         if rnd["selected"]:
