@@ -111,10 +111,16 @@ def test_player_to_comparison_equals_offline_compare(ros, tmp_path):
     assert 1 < len(batches) < len(pair) / 2, len(batches)          # passes batch several samples
     # statistics stamped with the latest rig stamp (the session time base), one status per signal
     assert statistics, node_proc.output
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in statistics]
+    # (the summary before any data has no session time yet: the node clock's, 0 with use_sim_time before /clock)
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in statistics if len(m.status) > 1]
     assert all(0.0 < s < 10.0 for s in stamps), stamps
     tables = [{s.name.split(": ", 1)[1]: {kv.key: kv.value for kv in s.values} for s in m.status} for m in statistics]
-    assert all(set(SIGNALS) <= set(table) for table in tables)
+    # a summary first, then only the signals compared so far (none before the data: "nothing compared yet")
+    assert all(next(iter(table)) == "compared" for table in tables)
+    assert all(set(table) - {"compared"} == set(filter(None, table["compared"]["compared"].split(",")))
+               and all(int(table[k]["count"]) > 0 for k in set(table) - {"compared"}) for table in tables)
+    assert set(tables[-1]) == {"compared", *SIGNALS}
+    tables = [table for table in tables if "hub_angle" in table]
     counts = [int(table["hub_angle"]["count"]) for table in tables]
     assert counts == sorted(counts) and counts[-1] > 0          # running statistics only grow
     latest = tables[-1]["hub_angle"]
@@ -189,7 +195,7 @@ def test_jump_back_restarts_alignment(ros, tmp_path):
 
 
 def test_sample_window_keeps_the_latest_span():
-    from shell_manipulator_sim.nodes.comparison import SampleWindow
+    from shell_manipulator_sim.live.comparison import SampleWindow
 
     window = SampleWindow(span=2.0)
     t = np.arange(20000) * 1e-3
@@ -238,11 +244,12 @@ def test_raw_decoder_matches_the_message_fields():
     from rclpy.serialization import deserialize_message
 
     from shell_manipulator_sim.io.bags import default_message, typestore
-    from shell_manipulator_sim.nodes._common import RawDecoder, RawEncoder, message_class
+    from shell_manipulator_sim.live.cdr import RawEncoder
+    from shell_manipulator_sim.nodes._common import message_class, raw_decoder
 
     ts = typestore()
     topic = CATALOG.topic("rig", "hub_joint")
-    decoder = RawDecoder(topic.msg_type, list(topic.signals.values()), message_class(topic.msg_type))
+    decoder = raw_decoder(topic.msg_type, list(topic.signals.values()), message_class(topic.msg_type))
     cases = []
     for names, position, velocity, little in ((["luffing_hub"], [0.25], [], True),
                                               (["luffing_hub"], [0.5], [-1.5], True),
@@ -268,7 +275,7 @@ def test_batch_encoder_gives_the_multiarray_rclpy_and_rosbags_read():
     """Rows of a batch message, as rclpy and rosbags deserialise them, for 0, 1 and an odd number of rows (the
     float64 data must be 8-aligned whatever the label lengths)."""
     from shell_manipulator_sim.io.bags import typestore
-    from shell_manipulator_sim.nodes._common import SampleBatchEncoder
+    from shell_manipulator_sim.live.cdr import SampleBatchEncoder
 
     rng = np.random.default_rng(3)
     for columns in (("stamp_s", "error", "sim", "rig"), ("t", "value")):

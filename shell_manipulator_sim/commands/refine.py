@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ._common import DeprecatedAlias, StagedOutputs, check_output, emit_json, format_table
@@ -95,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update(1)
 
         def announce(line: str) -> None:
-            bar.write(f"refine: {line}")
+            bar.write(f"refine: {line}", file=sys.stderr if args.json else sys.stdout)
 
         run_ = refine_sessions(args.bags, args.holdout, params, rig_path=args.params, rig_terms=args.rig_terms,
                                max_effects=args.max_effects, split=args.split, calibrate=args.calibrate,
@@ -124,6 +125,31 @@ def run(args: argparse.Namespace) -> int:
         for f in figures:
             print(f"wrote {f}")
     return 0
+
+
+CALIBRATION_NOTE = 0.01      # a calibrated value more than this (relative) from the parameter file's is named
+
+
+def calibration_lines(result) -> list[str]:
+    """How far calibration moved each base parameter from the parameter file, and why (friction sessions)."""
+    start, base, final = result.calibration_start, result.calibration_before, result.calibration_after
+    if not final:
+        return []
+    why = (result.settings.get("session") or {}).get("calibrate_reason", "")
+    moved = []
+    for key, value in final.items():
+        ref = start.get(key, base.get(key, value))
+        change = (value - ref) / abs(ref) if ref else (0.0 if value == ref else float("inf"))
+        if abs(change) > CALIBRATION_NOTE:
+            alone = base.get(key, value)
+            moved.append(f"{key} {ref:.5g} -> {alone:.5g} (the base alone) -> {value:.5g} (with the selected "
+                         f"effects), {100 * change:+.1f} %")
+    if not moved:
+        return [f"calibration ({why}): every base parameter within {100 * CALIBRATION_NOTE:g} % of the parameter "
+                f"file's value"]
+    return [f"calibration ({why}) moved from the parameter file: " + "; ".join(moved)
+            + " (refitted on the fit sessions together with each candidate: a selected effect takes over part "
+              "of what the file's values stood for)"]
 
 
 def _params(p: dict, units: dict | None = None) -> str:
@@ -227,6 +253,7 @@ def report_text(result, top: int = 12, verbose: bool = False) -> str:
                                            (f", {e['title']}" if e.get("title") and e["title"] != e["label"] else "")
                                            for e in result.selected_effects) or "nothing"))
     lines.append(f"after: {result.verdict_after.get('text', '')}")
+    lines.extend(calibration_lines(result))
     lines.append(before_after_table(result))
     if result.holdout_sessions:
         lines.append(session_table(result))
