@@ -61,7 +61,12 @@ class FrictionSources:
         for name, gain in t.measured_forces.items():
             if gain != 0.0:
                 gains.append((f"measured_forces.{name}", gain, "1", f"gain of the measured {name}", None))
-        if len(gains) > 1:
+        # with a measured force in the balance the compared force is in its units: its gain is the catalogue's
+        # sensor_scale on it, predicted forward (as a rig term it would rescale the compared force and shrink every
+        # residual alike), and the areas' gains are fair candidates even beside that one force
+        if any(g != 0.0 for g in t.measured_forces.values()):
+            terms += [g for g in gains if not g[0].startswith("measured_forces.")]
+        elif len(gains) > 1:
             terms += gains
         for name, value, unit, title, scale in terms:
             spec = spec_for(RIG_TERMS + name, value, unit, f"{title} (rig terms)", "force balance (rig terms)",
