@@ -184,8 +184,6 @@ def test_layer_check_sees_an_upward_import():
     assert layer_of(f"{PACKAGE}.nodes.simulator", layers) is None
 
 
-@pytest.mark.xfail(strict=True, reason="issue 24: the eight long files are being split (flexible frame, beam, system, "
-                   "nodes, friction session, search)")
 @pytest.mark.parametrize("limit", [700])
 def test_no_source_file_over_the_line_limit(limit):
     long = sorted(f"{p.relative_to(ROOT)}: {n}" for p in (ROOT / PACKAGE).rglob("*.py")
