@@ -164,6 +164,21 @@ ROTARY_BENCH = {
 }
 
 
+def stroke_profile(start: float, speed: float, stroke: float, dwell: float, rate: float):
+    """One stroke of a bench: rest `dwell` s, a sin^2 velocity of peak `speed` (signed) over `stroke`, rest
+    again; sampled at `rate`. Returns (t, v, a, position, moving) on the stroke's own time from 0 (`moving`:
+    the samples of the stroke between the rests)."""
+    move = stroke / (0.5 * abs(speed))          # sin^2 velocity: mean = peak / 2
+    t = np.arange(int(round((2 * dwell + move) * rate))) / rate
+    tau = np.clip(t - dwell, 0.0, move)
+    inside = (t >= dwell) & (t <= dwell + move)
+    w = np.pi / move
+    v = np.where(inside, speed * np.sin(w * tau) ** 2, 0.0)
+    a = np.where(inside, speed * w * np.sin(2 * w * tau), 0.0)
+    position = start + speed * (0.5 * tau - np.sin(2 * w * tau) / (4 * w))
+    return t, v, a, position, inside
+
+
 def rotary_bench_logs(folder, seed: int = 0, **changes) -> dict:
     """Write one tab-separated log per stroke of a rotary hydraulic actuator bench into `folder`, in the
     bench logger's format: a header line, the sample index as time, raw counts of the encoder, both pressure
@@ -192,15 +207,7 @@ def rotary_bench_logs(folder, seed: int = 0, **changes) -> dict:
     index = 0
     for speed in truth["speeds"]:
         for direction in (+1.0, -1.0):
-            move = truth["stroke_angle"] / (0.5 * speed)          # sin^2 velocity: mean = peak / 2
-            dwell = truth["dwell"]
-            t = np.arange(int(round((2 * dwell + move) * rate))) / rate
-            tau = np.clip(t - dwell, 0.0, move)
-            inside = (t >= dwell) & (t <= dwell + move)
-            w = np.pi / move
-            v = np.where(inside, direction * speed * np.sin(w * tau) ** 2, 0.0)
-            a = np.where(inside, direction * speed * w * np.sin(2 * w * tau), 0.0)
-            theta = angle + direction * speed * (0.5 * tau - np.sin(2 * w * tau) / (4 * w))
+            t, v, a, theta, _ = stroke_profile(angle, direction * speed, truth["stroke_angle"], truth["dwell"], rate)
             friction = true_friction(fp, t, v, a, theta)
             torque_cell = truth["load_stiffness"] * theta + truth["load_preload"]
             dp = (truth["inertia"] * a + torque_cell + friction) / truth["displacement"]

@@ -134,7 +134,7 @@ def rotary_vane_logs(folder, seed: int = 0, truth: dict | None = None, unit_name
                      date: str = "2026-12-24") -> dict:
     """Write one unit's eight strokes into `folder` (stroke_1.txt ...) in the fleet logger's format; returns
     the truth (ROTARY_VANE, or `truth`: e.g. unit_truth(...))."""
-    from ..identify.synthetic import true_friction
+    from ..identify.synthetic import stroke_profile, true_friction
     from ..model.gear_mesh import mesh_ripple
 
     truth = dict(ROTARY_VANE if truth is None else truth)
@@ -150,15 +150,7 @@ def rotary_vane_logs(folder, seed: int = 0, truth: dict | None = None, unit_name
     index = 0
     for speed in truth["speeds"]:
         for direction in (+1.0, -1.0):
-            move = truth["stroke_angle"] / (0.5 * speed)          # sin^2 velocity: mean = peak / 2
-            dwell = truth["dwell"]
-            t = np.arange(int(round((2 * dwell + move) * rate))) / rate
-            tau = np.clip(t - dwell, 0.0, move)
-            inside = (t >= dwell) & (t <= dwell + move)
-            w = np.pi / move
-            v = np.where(inside, direction * speed * np.sin(w * tau) ** 2, 0.0)
-            a = np.where(inside, direction * speed * w * np.sin(2 * w * tau), 0.0)
-            theta = angle + direction * speed * (0.5 * tau - np.sin(2 * w * tau) / (4 * w))
+            t, v, a, theta, inside = stroke_profile(angle, direction * speed, truth["stroke_angle"], truth["dwell"], rate)
             torque = (truth["inertia"] * a + true_friction(fp, t, v, a, theta)
                       + mesh_ripple(theta, period, sine, cosine))
             dp = torque / truth["displacement"]
