@@ -213,6 +213,10 @@ class Friction:
     dwell_velocity: float = spec("m/s", gt=0.0, doc="|v| below this counts as dwell")
     pressure_coefficient: float = spec("1/Pa", ge=0.0, doc="kappa_p of the pressure factor (effects.pressure_factor)")
     reference_pressure_sum: float = spec("Pa", ge=0.0, doc="p_A + p_B at identification (pressure factor = 1)")
+    hysteresis: Literal["none", "gms"] = spec(default="none", doc="presliding of the static maps: none (smooth "
+                                              "sign) or gms (Generalized Maxwell-Slip, model/gms_friction.py)")
+    gms_length: float = spec("m", default=2e-4, gt=0.0, doc="GMS: presliding length at which the last element slips")
+    gms_elements: int = spec("1", default=4, ge=1, le=64, doc="GMS: number of Maxwell-slip elements")
 
     def validate(self) -> None:
         exponent = self.zeta if self.zeta_reading == "film_exponent" else 2.0 / 3.0

@@ -17,6 +17,7 @@ BENCHMARKS: dict[str, str] = {
     "comparison_node": "shell_manipulator_sim.benchmarks.comparison_node",
     "simulator_node": "shell_manipulator_sim.benchmarks.simulator_node",
     "refine_open_world": "shell_manipulator_sim.benchmarks.refine_open_world",
+    "seal_reference": "shell_manipulator_sim.benchmarks.seal_reference",
 }
 # run only when named (tens of minutes on two cores): `python -m shell_manipulator_sim.benchmarks refine_open_world`
 LONG = ("refine_open_world",)

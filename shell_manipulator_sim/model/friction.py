@@ -19,6 +19,9 @@ Nested models (`friction.model`): lugre_film (all of it); lugre (h = 0); stribec
 sgn(v) g(v, 0) + k2 v); coulomb_viscous (static map F_c sgn(v) + k2 v). The static maps use a smooth sign
 tanh(v / dwell_velocity) so an ODE solver sees a continuous right-hand side; their states stay constant.
 `effects.film_dynamics = false` makes the film quasi-static (h = h_ss(v), state h unused).
+`friction.hysteresis = gms` gives the static maps Generalized Maxwell-Slip presliding (model/gms_friction.py);
+it acts where the friction is simulated over a measured motion (friction sessions of refine), not in this
+module's ODE right-hand side, whose state vector holds no slip elements.
 
 The friction extensions of model/extensions.py multiply F_f: direction_asymmetric_friction (retraction
 scale, blended with the same smooth sign), position_dependent_friction (1 + gradient x_p),
@@ -61,7 +64,10 @@ POSITION_GRADIENT = 23  # extension position_dependent_friction
 PRESSURE_COEFFICIENT = 24  # extension pressure_dependent_friction
 DRIFT_RATE = 25       # extension friction_drift
 PRESSURE_EFFECT_REFERENCE = 26  # extension pressure_dependent_friction: p_A + p_B where its factor is 1
-VECTOR_LENGTH = 27
+HYSTERESIS = 27       # friction.hysteresis: 0 none, 1 gms (model/gms_friction.py, static maps only)
+GMS_LENGTH = 28       # friction.gms_length
+GMS_ELEMENTS = 29     # friction.gms_elements
+VECTOR_LENGTH = 30
 
 MODEL_LUGRE_FILM, MODEL_LUGRE, MODEL_STRIBECK, MODEL_COULOMB_VISCOUS = range(4)
 
@@ -92,6 +98,9 @@ def friction_vector(params) -> np.ndarray:
     fp[PRESSURE_COEFFICIENT] = extension_parameter(params, "pressure_dependent_friction", "coefficient")
     fp[DRIFT_RATE] = extension_parameter(params, "friction_drift", "rate")
     fp[PRESSURE_EFFECT_REFERENCE] = pressure_effect_reference(params)
+    fp[HYSTERESIS] = 1.0 if f.hysteresis == "gms" else 0.0
+    fp[GMS_LENGTH] = f.gms_length
+    fp[GMS_ELEMENTS] = f.gms_elements
     return fp
 
 

@@ -54,6 +54,20 @@ EXTENSION_SLOTS = {"direction_asymmetric_friction": fr.NEGATIVE_SCALE, "position
                    "friction_drift": fr.DRIFT_RATE, "constant_force_offset": -1}
 
 
+# friction.<name> of the GMS law -> its slot of the friction vector
+GMS_SLOTS = {"hysteresis": fr.HYSTERESIS, "gms_length": fr.GMS_LENGTH, "gms_elements": fr.GMS_ELEMENTS}
+
+
+def raw_friction(fp_raw: np.ndarray, data: IdentificationData) -> np.ndarray:
+    """F_raw over a conditioned motion: identify's batch simulator, or the GMS law where it is switched on."""
+    from ..model import gms_friction
+
+    if gms_friction.applies(fp_raw):
+        return gms_friction.simulate(fp_raw, data.v, data.dt, data.session_starts())
+    inputs: PreparedInputs = prepare_inputs(data, fp_raw)
+    return simulate_force(fp_raw, inputs)
+
+
 @numba.njit(cache=True)
 def multiplier_series(v, x, t, p_A, p_B, fp):
     """model/friction.py's force_multiplier at every sample."""
@@ -492,6 +506,8 @@ class FrictionSessionModel(SessionModel):
                     law[name] = str(v)
                 elif name == "pressure_coefficient":
                     fp[fr.KAPPA_P] = float(v)
+                elif name in GMS_SLOTS:         # the GMS law (model/gms_friction.py)
+                    fp[GMS_SLOTS[name]] = (1.0 if v == "gms" else 0.0) if name == "hysteresis" else float(v)
                 elif k == "effects.film_dynamics":
                     fp[fr.FILM_DYNAMICS] = 1.0 if v else 0.0
                 elif not k.startswith(RIG_TERMS):
@@ -513,8 +529,7 @@ class FrictionSessionModel(SessionModel):
             return hit
         d = rec.data
         moved = dataclasses.replace(d, x=x, v=v, a=a) if motion_key else d
-        inputs: PreparedInputs = prepare_inputs(moved, fp_raw)
-        force = simulate_force(fp_raw, inputs)
+        force = raw_friction(fp_raw, moved)
         self._cache[key] = force
         if len(self._cache) > CACHE_SIZE:
             self._cache.popitem(last=False)
@@ -732,7 +747,7 @@ class FrictionSessionModel(SessionModel):
         """The richer friction laws above the current one (their extra parameters fitted from the rig file's
         values), and for lugre_film the other film form, the other zeta reading and a quasi-static film."""
         from ..model.friction import MODELS
-        from .sources.structure import StructureOption
+        from .sources.structure import StructureOption, hysteresis_option
 
         ladder = tuple(reversed(MODELS))          # coulomb_viscous, stribeck, lugre, lugre_film
         bounds = dict(DEFAULT_BOUNDS)
@@ -752,6 +767,8 @@ class FrictionSessionModel(SessionModel):
             options.append(StructureOption(f"friction.model={richer}", f"friction law {self.model} -> {richer} "
                                            f"(+ {', '.join(extra)} fitted)", (("friction.model", richer),),
                                            tuple(dims), units))
+        if self.model in ("coulomb_viscous", "stribeck") and f.hysteresis == "none":
+            options.append(hysteresis_option(self.model, f.gms_elements, self._stroke()))
         if self.model == "lugre_film":
             other = "B" if f.film_form == "A" else "A"
             options.append(StructureOption(f"friction.film_form={other}", f"film form {f.film_form} -> {other}",
@@ -842,8 +859,7 @@ class FrictionSessionModel(SessionModel):
         rec = self.records[index]
         fp_full, force_offset = self._vectors((), self.calibration_start)
         fp_raw = self._raw_vector(fp_full)
-        inputs = prepare_inputs(data, fp_raw)
-        raw = simulate_force(fp_raw, inputs)
+        raw = raw_friction(fp_raw, data)
         mult = multiplier_series(np.ascontiguousarray(data.v), np.ascontiguousarray(data.x),
                                  np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(data.p_A),
                                  np.ascontiguousarray(data.p_B), fp_full)
@@ -919,6 +935,7 @@ FRICTION_FAMILIES = {
     "k2": "viscous friction", "T_c": "viscous friction", "k0": "presliding (bristles)",
     "k1": "presliding (bristles)", "K_f": "lubricant film", "v_b": "lubricant film", "tau_hp": "lubricant film",
     "tau_hn": "lubricant film", "tau_h0": "lubricant film", "pressure_coefficient": "pressure factor",
+    "gms_length": "presliding (Maxwell-slip elements)",
 }
 
 

@@ -1,10 +1,12 @@
 """Plausibility and independence of fitted candidates, and the choice of the one to select.
 
 * Plausible sizes: every fitted value is checked against the range a rig engineer would accept without a second
-  look (a candidate's own `plausible` ranges: the parameter source's; PLAUSIBLE for the catalogue: a 10 % sensor
-  gain, 30 ms of delay, 5 % of a signal's span as a zero error, ...). A value outside is flagged implausible; a
-  value at its search bound is flagged too (the effect may be larger than the search allows, or the candidate
-  a stand-in).
+  look. The ranges are dimensionless and scaled by the sessions themselves (`rig_scales`: their pressure
+  reference and range, friction level, stroke, speeds, duration, sensor spans), so that no constant set for one
+  rig applies to another; the table PLAUSIBLE below, documented in docs/plausibility.md. A candidate's own
+  `plausible` ranges (the parameter source's, relative to the current value; known constants such as a
+  material's density tight) come first. A value outside is flagged implausible; a value at its search bound is
+  flagged too (the effect may be larger than the search allows, or the candidate a stand-in).
 * Independence of the excitation: the held-out sessions are told apart by their excitation (the session model's
   `excitation()` signature: duration, speeds, ranges); a candidate that improves the held-out sessions with the
   fit sessions' own profile but not one with another profile wins only on that excitation (`profile_only`) and
@@ -29,40 +31,110 @@ PROFILE_GAIN = 0.02          # the held-out RMSE must fall by this share on a se
 DIFFERENT_PROFILE = 0.15     # relative difference of an excitation feature that makes a profile another
 PLAUSIBLE_SHARE = 0.9
 
-# extension -> parameter -> (lower, upper) a rig engineer accepts without a second look; "span" scales by the
-# candidate's search bound (a sensor offset: 5 % of the signal's largest magnitude)
+# extension -> parameter -> (scale, lower, upper): the value times (or over) the named scale of the sessions must
+# lie within [lower, upper]; one table for every rig (docs/plausibility.md gives the reasons)
+#   "1":                  dimensionless already (a gain, a ratio of friction levels)
+#   "span":               the value / the signal's largest magnitude (a sensor zero error)
+#   "stroke_time":        the value / the time of one stroke at the sessions' typical speed (a delay)
+#   "stroke":             the value x the sessions' stroke (a friction change along the stroke)
+#   "duration":           the value x the longest session's duration (a friction drift over a session)
+#   "reference_pressure": the value x the pressure sum where the base friction holds (the pressure share of the
+#                         friction there; 1: all of it pressure-energised, a seal without preload)
+#   "friction_level":     the value / the RMS friction of the fit sessions (a constant force)
 PLAUSIBLE = {
-    "sensor_scale": {"scale": (0.9, 1.1)},
-    "sensor_delay": {"delay": (-0.03, 0.03)},
-    "measurement_offset": {"offset": ("span", 0.05)},
-    "direction_asymmetric_friction": {"negative_scale": (0.5, 2.0)},
-    "position_dependent_friction": {"gradient": (-5.0, 5.0)},
-    "pressure_dependent_friction": {"coefficient": (-1e-7, 5e-7)},
-    "friction_drift": {"rate": (-0.02, 0.02)},
-    "constant_force_offset": {"force": (-1000.0, 1000.0)},
-    "joint_viscous_damping": {"coefficient": (0.0, 300.0)},
-    "clearance_change": {"scale": (0.5, 20.0)},
-    "support_stiffness_change": {"scale": (0.02, 3.0)},
-    "valve_dead_band": {"dead_band": (0.0, 0.1)},
+    "sensor_scale": {"scale": ("1", 0.9, 1.1)},
+    "sensor_delay": {"delay": ("stroke_time", -0.05, 0.05)},
+    "measurement_offset": {"offset": ("span", -0.05, 0.05)},
+    "direction_asymmetric_friction": {"negative_scale": ("1", 0.5, 2.0)},
+    "position_dependent_friction": {"gradient": ("stroke", -1.0, 1.0)},
+    "pressure_dependent_friction": {"coefficient": ("reference_pressure", -0.5, 1.25)},
+    "friction_drift": {"rate": ("duration", -0.5, 0.5)},
+    "constant_force_offset": {"force": ("friction_level", -1.0, 1.0)},
+    "clearance_change": {"scale": ("1", 0.5, 20.0)},
+    "support_stiffness_change": {"scale": ("1", 0.02, 3.0)},
+    "valve_dead_band": {"dead_band": ("1", 0.0, 0.1)},       # of the normalised spool travel
 }
+# (joint_viscous_damping has no range: a luffing session holds no joint-torque scale to refer it to; only its
+# search bounds are flagged)
+MULTIPLIED = ("stroke", "duration", "reference_pressure")    # scales the value is multiplied by (others: divided)
+SCALE_TEXT = {"stroke_time": "of the stroke time", "stroke": "x the stroke", "duration": "x the session duration",
+              "reference_pressure": "x the reference pressure sum", "friction_level": "of the friction level",
+              "span": "of the signal's span"}
 
 
-def plausible_range(cand, key: str) -> tuple[float, float] | None:
+def rig_scales(model) -> dict[str, float]:
+    """The sessions' own scales (cached on the model): stroke, typical speed and stroke time, duration, pressure
+    reference and range, friction level. A scale the session model cannot tell is absent (its ranges then
+    unchecked)."""
+    cached = getattr(model, "__dict__", {}).get("_rig_scales")
+    if cached is not None:
+        return cached
+    out: dict[str, float] = {}
+    sig = model.excitation() if hasattr(model, "excitation") else {}
+    if sig:
+        stroke = max(float(s.get("position_range_m", s.get("range", 0.0))) for s in sig.values())
+        speed = max(float(s.get("speed_p90", s.get("rate_max", 0.0))) for s in sig.values())
+        duration = max(float(s.get("duration_s", 0.0)) for s in sig.values())
+        if stroke > 0:
+            out["stroke"] = stroke
+        if stroke > 0 and speed > 0:
+            out["stroke_time"] = stroke / speed
+        if duration > 0:
+            out["duration"] = duration
+    reference = getattr(model, "reference_pressure", None)
+    if reference:
+        out["reference_pressure"] = float(reference)
+        low, high = getattr(model, "pressure_range", (0.0, 0.0))
+        out["pressure_span"] = float(high - low)
+    level = getattr(model, "_force_scale", None)
+    if callable(level):
+        out["friction_level"] = float(level())
+    if hasattr(model, "__dict__"):
+        model.__dict__["_rig_scales"] = out
+    return out
+
+
+def plausible_range(cand, key: str, scales: dict[str, float] | None = None) -> tuple[float, float] | None:
+    """[lower, upper] of a fitted value in its own unit, or None where no range is known (or its scale is not)."""
     for k, lo, hi in cand.plausible:
         if k == key:
             return lo, hi
     rng = PLAUSIBLE.get(cand.name, {}).get(key) if cand.source == "catalogue" else None
     if rng is None:
         return None
-    if rng[0] == "span":
+    scale_name, lo, hi = rng
+    if scale_name == "1":
+        return lo, hi
+    if scale_name == "span":
         dim = next(d for d in cand.dimensions if d.key == key)
-        span = max(abs(dim.lower), abs(dim.upper))
-        return -rng[1] * span, rng[1] * span
-    return rng
+        scale = max(abs(dim.lower), abs(dim.upper))
+    else:
+        scale = (scales or {}).get(scale_name)
+        if not scale:
+            return None
+    if scale_name in MULTIPLIED:
+        return lo / scale, hi / scale
+    return lo * scale, hi * scale
 
 
-def size_flags(fit) -> tuple[list[str], bool]:
-    """(flags, implausible) of a fitted candidate's values."""
+def dimensionless(cand, key: str, value: float, scales: dict[str, float] | None) -> str:
+    """The value in the table's dimensionless form, for the report ("" where it has none)."""
+    rng = PLAUSIBLE.get(cand.name, {}).get(key) if cand.source == "catalogue" else None
+    if rng is None or rng[0] in ("1", "span"):
+        return ""
+    scale = (scales or {}).get(rng[0])
+    if not scale:
+        return ""
+    x = value * scale if rng[0] in MULTIPLIED else value / scale
+    text = f"{x:.3g} {SCALE_TEXT[rng[0]]}"
+    if cand.name == "pressure_dependent_friction" and (scales or {}).get("pressure_span"):
+        text += f"; the friction changes by {100 * value * scales['pressure_span']:+.0f} % over the sessions' " \
+                f"pressure range"
+    return text
+
+
+def size_flags(fit, scales: dict[str, float] | None = None) -> tuple[list[str], bool]:
+    """(flags, implausible) of a fitted candidate's values; `scales`: rig_scales of the sessions."""
     cand = fit.candidate
     flags, implausible = [], False
     for d in cand.dimensions:
@@ -73,13 +145,14 @@ def size_flags(fit) -> tuple[list[str], bool]:
             flags.append(f"{d.key} = {value:.4g} {unit} is at its lower search bound")
         elif u >= 1.0 - BOUND_MARGIN and d.to_unit(d.neutral) < 1.0 - BOUND_MARGIN:
             flags.append(f"{d.key} = {value:.4g} {unit} is at its upper search bound")
-        rng = plausible_range(cand, d.key)
+        rng = plausible_range(cand, d.key, scales)
         if rng is not None and not rng[0] <= value <= rng[1]:
             implausible = True
             relative = d.neutral != 0.0 and (cand.source != "catalogue" or d.neutral == 1.0)
             change = f", {100 * (value / d.neutral - 1):+.0f} %" if relative else ""
-            flags.append(f"implausible: {d.key} = {value:.4g} {unit}{change} (plausible within "
-                         f"[{rng[0]:.4g}, {rng[1]:.4g}])")
+            form = dimensionless(cand, d.key, value, scales)
+            flags.append(f"implausible: {d.key} = {value:.4g} {unit}{change}" + (f" ({form})" if form else "") +
+                         f" (plausible within [{rng[0]:.4g}, {rng[1]:.4g}])")
     return flags, implausible
 
 
@@ -133,13 +206,14 @@ def _ratio(after: dict, before: dict, sessions) -> float:
 def annotate(fits, model, state, scorer) -> None:
     """Flags, per-session held-out errors and the profile check of every fitted candidate (module text)."""
     profiles = held_out_profiles(model)
+    scales = rig_scales(model)
     base = per_session_errors(state.evaluation, model.signals)
     other = [n for n, p in profiles.items() if p == "other"]
     same = [n for n, p in profiles.items() if p == "same"]
     for f in fits:
         if f.evaluation is None:
             continue
-        f.flags, f.implausible = size_flags(f)
+        f.flags, f.implausible = size_flags(f, scales)
         f.per_session = per_session_errors(f.evaluation, model.signals)
         if other and f.passes():
             on_other = _ratio(f.per_session, base, other)

@@ -74,6 +74,11 @@ class ParameterSpec:
         return Dimension(self.key, self.lower, self.upper, self.value, self.log)
 
 
+# known constants -> their relative handbook scatter (the plausible range; see docs/plausibility.md)
+KNOWN_CONSTANTS = {"density": 0.03, "oil_density": 0.03, "youngs_modulus": 0.05, "shear_modulus": 0.05,
+                   "poisson_ratio": 0.1, "gravity": 0.005}
+
+
 # ---- classification: bounds, probe and plausible range from the unit and the key --------------------------------
 def spec_for(key: str, value: float, unit: str, title: str, family: str, scale: float | None = None,
              limits: tuple[float | None, float | None] = (None, None)) -> ParameterSpec | None:
@@ -85,6 +90,14 @@ def spec_for(key: str, value: float, unit: str, title: str, family: str, scale: 
         if not scale:
             return None
         log, lower, upper, probe, plaus = False, -scale, scale, 0.02 * scale, (-0.1 * scale, 0.1 * scale)
+    elif name in KNOWN_CONSTANTS and v > 0:
+        # a material or physical constant the rig file states from handbooks: searched as widely as any positive
+        # parameter, plausible only within its handbook scatter (steel density 7750-8050 kg/m^3: a fitted +14 % is
+        # another cause in disguise)
+        log, lower, upper, probe = True, v / 10.0, 10.0 * v, 1.2 * v
+        plaus = ((1.0 - KNOWN_CONSTANTS[name]) * v, (1.0 + KNOWN_CONSTANTS[name]) * v)
+        if name == "poisson_ratio":
+            log, lower, upper, probe = False, v / 4.0, min(0.5, 2.0 * v), 1.05 * v
     elif unit in ("kg", "kg*m^2"):
         log, lower, upper, probe, plaus = True, 0.2 * v, 5.0 * v, 1.05 * v, (0.7 * v, 1.3 * v)
     elif unit == "m" and abs(v) < 1e-3:
