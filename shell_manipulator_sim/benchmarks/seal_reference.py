@@ -7,7 +7,7 @@ scores on the others, the measured friction being y = F_rod - A p (the data set'
     base:       y = F_c sign(v)                       + k2 v + k_x x + c_0 + c_p p
     reference:  y = (F_0 + F_p p) z(t)                + k2 v + k_x x + c_0 + c_p p
 
-c_0 + c_p p is the measured pressure force's error (an offset and an effective-area error, as refine's shared
+k2 >= 0 (bounded least squares); c_0 + c_p p is the measured pressure force's error (an offset and an effective-area error, as refine's shared
 offset and area_rodless_error); z is the reversal transient, a first-order lag of the direction of motion,
 
     in travel (a presliding element):   dz/dt = |v| (sign(v) - z) / x_c      (x_c fitted on a grid)
@@ -16,7 +16,9 @@ offset and area_rodless_error); z is the reversal transient, a first-order lag o
 the one fitting the fit files better is kept (both are printed). Everything else is linear least squares. The
 held-out RMSE reduction is 1 - RMSE(reference) / RMSE(base) over the held-out files' compared samples (matching
 points with |v| >= --min-speed, away from recording gaps and the files' ends). Each held-out level's friction
-level is also compared with the fitted pressure law's extrapolation (a level the fit levels do not determine).
+level is also compared with the fitted pressure law's extrapolation (a level the fit levels do not determine),
+and the fixture-inertia check is made: a free mass term m a in the balance, fitted with and without the
+transient (`fixture_inertia`).
 
     python -m shell_manipulator_sim.benchmarks seal_reference
     python -m shell_manipulator_sim.benchmarks.seal_reference [--data DIR] [--json]
@@ -67,7 +69,8 @@ def load_file(path: Path, bore: float, min_speed: float) -> dict:
     ok = (grid >= grid[0] + END_MARGIN) & (grid <= grid[-1] - END_MARGIN) & (np.abs(v) >= min_speed)
     for k in np.flatnonzero(np.diff(t) > GAP):
         ok &= ~((grid > t[k] - GAP_MARGIN) & (grid < t[k + 1] + GAP_MARGIN))
-    return {"x": xs, "v": v, "p": ps, "y": fs - bore * ps, "mask": ok, "level": float(np.median(p)) / 1e5}
+    return {"x": xs, "v": v, "a": np.gradient(v, 1.0 / RATE), "p": ps, "y": fs - bore * ps, "mask": ok,
+            "level": float(np.median(p)) / 1e5}
 
 
 def transient(v: np.ndarray, scale: float, in_travel: bool) -> np.ndarray:
@@ -83,20 +86,47 @@ def transient(v: np.ndarray, scale: float, in_travel: bool) -> np.ndarray:
     return z
 
 
-def _design(session: dict, z: np.ndarray | None) -> np.ndarray:
+def _design(session: dict, z: np.ndarray | None, mass: bool = False) -> np.ndarray:
     m = session["mask"]
     v, x, p = session["v"][m], session["x"][m], session["p"][m]
     direction = np.sign(v) if z is None else z[m]
     columns = [direction] if z is None else [direction, direction * p]
-    return np.column_stack([*columns, v, x, np.ones_like(v), p])
+    return np.column_stack([*columns, v, x, np.ones_like(v), p, *([session["a"][m]] if mass else [])])
+
+
+def fixture_inertia(fit: list[dict], scale: float | None, in_travel: bool) -> dict:
+    """The fixture-inertia check: a free mass m in the balance (F_rod - A p = F_f + m a), fitted without and with the
+    reversal transient, and the correlation of the residual with the acceleration. On the seal bench the
+    acceleration correlate is the reversal transient: without it the free mass comes out negative (the friction
+    lags its sign change, which looks like a force against the acceleration), with it the mass is near 0."""
+    from scipy.optimize import lsq_linear
+
+    out = {}
+    for label, sc in (("without transient", None), ("with transient", scale)):
+        zs = [None if sc is None else transient(s["v"], sc, in_travel) for s in fit]
+        a = np.vstack([_design(s, z, mass=True) for s, z in zip(fit, zs)])
+        b = np.concatenate([s["y"][s["mask"]] for s in fit])
+        coef = lsq_linear(a, b).x
+        plain = np.vstack([_design(s, z) for s, z in zip(fit, zs)])
+        res = b - plain @ lsq_linear(plain, b).x
+        acc = np.concatenate([s["a"][s["mask"]] for s in fit])
+        out[label] = {"mass_kg": float(coef[-1]), "residual_acceleration_correlation": float(np.corrcoef(res, acc)[0, 1])}
+    return out
 
 
 def fit_and_score(fit: list[dict], held: list[dict], scale: float | None, in_travel: bool) -> dict:
+    from scipy.optimize import lsq_linear
+
     zs_fit = [None if scale is None else transient(s["v"], scale, in_travel) for s in fit]
     zs_held = [None if scale is None else transient(s["v"], scale, in_travel) for s in held]
     a = np.vstack([_design(s, z) for s, z in zip(fit, zs_fit)])
     b = np.concatenate([s["y"][s["mask"]] for s in fit])
-    coef, *_ = np.linalg.lstsq(a, b, rcond=None)
+    # the viscous coefficient k2 >= 0 (a friction never pushes along the motion; free, the fit would trade a
+    # negative k2 against the pressure law through the files' different speeds), the rest free
+    viscous = 1 if scale is None else 2
+    lower = np.full(a.shape[1], -np.inf)
+    lower[viscous] = 0.0
+    coef = lsq_linear(a, b, bounds=(lower, np.full(a.shape[1], np.inf))).x
     fit_res = b - a @ coef
     held_res = [s["y"][s["mask"]] - _design(s, z) @ coef for s, z in zip(held, zs_held)]
     return {"coef": coef, "fit_rmse": float(np.sqrt(np.mean(fit_res ** 2))),
@@ -155,7 +185,7 @@ def run_type(seal: str, files: dict[float, Path], min_speed: float) -> dict:
                              "k_x_N_per_m": float(ref["coef"][3]), "c_0_N": float(c0), "c_p_m2": float(cp)},
             "held_session_rmse": dict(zip([f"{lvl:g}bar" for lvl in held_levels],
                                           zip(base["held_session_rmse"], ref["held_session_rmse"]))),
-            "levels": extrapolation}
+            "levels": extrapolation, "fixture_inertia": fixture_inertia(fit, ref["scale"], ref["in_travel"])}
 
 
 def seal_files(data: Path) -> dict[str, dict[float, Path]]:
@@ -183,6 +213,11 @@ def run(quick: bool = False, data: Path = DEFAULT_DATA, min_speed: float = MIN_S
         print(f"{seal:<10} {held:<14} {r['base_held_rmse']:7.3f} {r['reference_held_rmse']:7.3f} "
               f"{r['reduction_percent']:6.1f}  {r['transient']} {r['transient_value']:.3g} {r['transient_unit']}",
               file=out)
+        fi = r["fixture_inertia"]
+        print(f"{'':<10} free fixture mass {fi['without transient']['mass_kg']:+.3g} kg without the transient "
+              f"(residual vs acceleration rho {fi['without transient']['residual_acceleration_correlation']:+.2f}), "
+              f"{fi['with transient']['mass_kg']:+.3g} kg with it (rho "
+              f"{fi['with transient']['residual_acceleration_correlation']:+.2f})", file=out)
         for lv in r["levels"]:
             if not lv["inside_fit_range"] and abs(lv["off_relative_to_fit_change"]) > 0.25:
                 print(f"{'':<10} {lv['level_bar']:g} bar: friction level {lv['measured_level_N']:.2f} N, the fitted "

@@ -238,6 +238,15 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
     before_s, after_s = per_session_errors(base.evaluation, sm.signals), per_session_errors(final.evaluation, sm.signals)
     holdout_sessions = {n: {"profile": profiles.get(n, "same"), "rmse_before": before_s.get(n, {}),
                             "rmse_after": after_s.get(n, {})} for n in before_s}
+    # held-out friction levels the fit sessions' pressures do not determine (refine/extrapolation.py)
+    from .extrapolation import held_out_levels
+
+    hold_floor = floors.get(HOLDOUT, {}).get(sm.signals[0])
+    for name, level in held_out_levels(sm, final, getattr(hold_floor, "rms", 0.0) or 0.0).items():
+        if name in holdout_sessions:
+            holdout_sessions[name]["level"] = level
+        if level["text"]:
+            notes.append(level["text"])
     if sm.holdout_source == "sessions" and profiles and "other" not in profiles.values():
         notes.append("every held-out session has the fit sessions' excitation: a stand-in tied to elapsed time or "
                      "to this one profile passes the held-out check (hold out a session of another profile, e.g. "
