@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..errors import DataError, UserError
 from .adequacy import verdict
+from .plausibility import PLAUSIBLE_SHARE
 from .search import HOLDOUT_MARGIN, BIC_MARGIN, CandidateFit, JointFit, Round, State, assess_state, run_search
 from .session import DEFAULT_SPLIT, FIT, FRICTION, HOLDOUT, LUFFING, SessionModel, SessionSignals, check_split, \
     detect_kind, source_name
@@ -265,7 +266,8 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
                   "holdout_margin": HOLDOUT_MARGIN,
                   "select_if": f"delta_bic <= -{BIC_MARGIN:g} and relative_holdout <= {1 - HOLDOUT_MARGIN:g}, "
                                f"a model change (not the residual model), not winning only on the fit sessions' "
-                               f"excitation; the best plausible one if it has 90 % of the winner's held-out gain"},
+                               f"excitation; the best plausible one if it has {100 * PLAUSIBLE_SHARE:.0f} % of the winner's "
+                               f"held-out gain"},
         calibration_before=dict(base.calibration), calibration_after=dict(final.calibration), settings=settings,
         notes=notes, evaluations=sm.evaluations, wall_time_s=time.perf_counter() - started,
         noise_floor={p: {s: f.to_json() for s, f in v.items()} for p, v in floors.items()},

@@ -29,7 +29,10 @@ from .session import HOLDOUT
 BOUND_MARGIN = 2e-3          # unit-coordinate distance from a bound that counts as "at the bound"
 PROFILE_GAIN = 0.02          # the held-out RMSE must fall by this share on a session to count as improved there
 DIFFERENT_PROFILE = 0.15     # relative difference of an excitation feature that makes a profile another
-PLAUSIBLE_SHARE = 0.9
+# an implausible size marks a stand-in more often than a true effect: a plausible candidate that passes the margins
+# wins with three quarters of its held-out gain (Kidney_lc: a pressure-dependent friction with 81 % of a -15 %
+# pressure-sensor gain's)
+PLAUSIBLE_SHARE = 0.75
 
 # extension -> parameter -> (scale, lower, upper): the value times (or over) the named scale of the sessions must
 # lie within [lower, upper]; one table for every rig (docs/plausibility.md gives the reasons)
