@@ -63,19 +63,35 @@ def test_gms_law_is_nested_in_the_static_map_and_switched_by_the_rig_file():
     assert not gms.applies(fr.with_model(on, "lugre"))
 
 
-@pytest.fixture(scope="module")
-def gms_run():
-    """Three emulated seal sessions (1 and 5 bar fitted, 3 bar held out) with a 4-element Maxwell-slip
-    transient of presliding length 1 mm, friction not depending on pressure; refine from a plain Coulomb +
-    viscous model on the cylinder_seal rig terms."""
+def _generated_run(kind, length):
+    """Three emulated seal sessions (1 and 5 bar fitted, 3 bar held out) with a reversal transient of the
+    generator's own (benchmarks/seal_generator.py), friction not depending on pressure; refine from a plain
+    Coulomb + viscous model on the cylinder_seal rig terms."""
     from shell_manipulator_sim.benchmarks.seal_generator import seal_session, session_signals
     from shell_manipulator_sim.refine import refine_sessions
 
     def make(bar, seed):
-        return session_signals(f"gen_{bar}bar", seal_session(bar, seed, kind="gms", length=1e-3, elements=4))
+        return session_signals(f"gen_{bar}bar", seal_session(bar, seed, kind=kind, length=length, elements=4))
 
     return refine_sessions([make(1, 1), make(5, 2)], [make(3, 3)], load_params(), rig_terms="cylinder_seal",
                            calibrate=True, model="coulomb_viscous").result
+
+
+@pytest.fixture(scope="module")
+def gms_run():
+    return _generated_run("gms", 1e-3)          # 4 Maxwell-slip elements, presliding length 1 mm
+
+
+def test_generated_lag_transient_is_named_gms_presliding():
+    # a first-order lag of the direction in travel (x_c = 0.15 mm), not the model's form: named the GMS
+    # presliding all the same, the residual at the floor; its length comes out about 2 x_c (measured 1.93 x_c:
+    # a Masing reversal of uniformly spread elements spans 2 L, the lag's settles over ~3 x_c)
+    r = _generated_run("lag", 1.5e-4)
+    assert r.selected == ["friction.hysteresis=gms"], r.selected
+    assert 1.5 * 1.5e-4 <= r.selected_effects[0]["params"]["friction.gms_length"] <= 2.5 * 1.5e-4
+    before, after = r.holdout_error_before[SIGNAL]["rmse"], r.holdout_error_after[SIGNAL]["rmse"]
+    assert after < 0.3 * before, (before, after)
+    assert r.verdict_after["verdict"] == "explained", r.verdict_after["text"]
 
 
 def test_generated_gms_seal_session_is_named_and_fitted(gms_run):
@@ -160,3 +176,38 @@ def test_known_constants_are_tight():
     # an ordinary positive parameter keeps its wide relative range
     k = spec_for("hydraulics.leakage_coefficient", 1e-12, "m^3/(s*Pa)", "leakage", "hydraulics")
     assert k.plausible[1] == pytest.approx(3e-12)
+
+
+# ---- held-out levels the fit pressures do not determine ---------------------------------------------------------
+def test_held_out_level_outside_the_fit_pressures_is_reported():
+    """Fit sessions at 1 and 5 bar, held out 3 and 7 bar: the model's friction level is linear in the pressure
+    (2 + 1 N/bar), the 7-bar session's measured level is 2 N above its extrapolation; the 3-bar one on it."""
+    from types import SimpleNamespace
+
+    from shell_manipulator_sim.refine.extrapolation import held_out_levels
+    from shell_manipulator_sim.refine.session import Record
+
+    rng = np.random.default_rng(0)
+
+    def record(name, bar, extra_level):
+        sign = np.where(np.arange(2000) % 400 < 200, 1.0, -1.0)
+        model_level = 2.0 + bar
+        predicted = model_level * sign
+        measured = (model_level + extra_level) * sign + rng.normal(0.0, 0.05, sign.size)
+        return Record(name, np.arange(sign.size) * 0.01, {SIGNAL: measured}, {SIGNAL: predicted}), \
+            {"velocity_sign": sign, "pressure_sum": np.full(sign.size, bar * 1e5)}
+
+    fit = [record("s1", 1.0, 0.0), record("s5", 5.0, 0.0)]
+    hold = [record("s3", 3.0, 0.1), record("s7", 7.0, 2.0)]
+    model = SimpleNamespace(holdout_source="sessions", signals=(SIGNAL,), units={SIGNAL: "N"},
+                            variables=lambda part, recs: [v for _, v in (fit if part == "fit" else hold)])
+    state = SimpleNamespace(evaluation=SimpleNamespace(records=lambda part: [r for r, _ in (fit if part == "fit"
+                                                                                              else hold)]))
+    levels = held_out_levels(model, state, floor=0.05)
+    assert not levels["s3"]["flagged"] and levels["s3"]["inside_fit_range"]
+    s7 = levels["s7"]
+    assert s7["flagged"] and not s7["inside_fit_range"]
+    assert s7["level_off"] == pytest.approx(2.0, abs=0.02) and s7["level_model"] == pytest.approx(9.0)
+    assert "outside the fit sessions' pressures (1 ... 5 bar)" in s7["text"] and "not noise" in s7["text"]
+    # a time split (no held-out sessions) says nothing
+    assert held_out_levels(SimpleNamespace(holdout_source="time split at 0.7"), state) == {}
