@@ -115,6 +115,9 @@ class RigTerms:
     default_model: str = spec(default="lugre_film")
     least_squares: LeastSquaresConditioning = spec(default=LeastSquaresConditioning(),
                                                    doc="conditioning of --method ls")
+    mesh_period: float = spec("m", ge=0.0, default=0.0,
+                              doc="a gear between the actuator and its load: the travel per tooth (rad on a rotary "
+                                  "bench); a damaged tooth is a torque ripple at this period (0: no gear)")
 
     def validate(self) -> None:
         if self.motion not in MOTIONS:
@@ -164,12 +167,38 @@ class RigTerms:
         return getattr(self, OFFSET if name.startswith(OFFSET + "@") else name)
 
     @property
+    def measures_load(self) -> bool:
+        """A measured force or torque enters the balance (else only pressures, inertia and friction do)."""
+        return bool(self.measured_forces)
+
+    @property
     def uses_rodless_pressure(self) -> bool:
         return self.area_rodless != 0.0
 
     @property
     def uses_rod_pressure(self) -> bool:
         return self.area_rod != 0.0
+
+
+def balance_scope(terms: RigTerms) -> tuple[str, str]:
+    """(what the force balance of these rig terms determines, what it cannot), one sentence each."""
+    u = terms.units
+    rotary = terms.motion == "rotary"
+    force, mass, area = ("torque", "inertia", "displacement") if rotary else ("force", "moving mass", "area")
+    free = [name for name, label in (("moving_mass", mass), ("offset", f"a constant {force}"),
+                                     ("position_stiffness", f"a spring-like {force}"))
+            if getattr(terms, name).identify]
+    if terms.measures_load:
+        loads = ", ".join(terms.measured_forces)
+        return (f"the friction {force} and {', '.join(free) or 'no balance term'} in {u['force']}, against the "
+                f"pressure {force} and the measured {loads}",
+                f"a load {force} beyond the measured {loads}")
+    gauge = "the pressure gauges' scale"
+    return (f"the friction {force} and the {mass} (from the accelerations of {terms.position_signal}) relative to "
+            f"the pressure {force} {'D' if rotary else 'A'} (p_A - p_B): in units of the {area} x {gauge}",
+            f"the {area} itself (friction, {mass} and offset all scale with it), a load {force} on the actuator "
+            f"(nothing measures it: it is read as friction, {mass} or offset), and the chambers' leakage (the "
+            f"pressures are measured, the flow is not)")
 
 
 def rig_terms_dir() -> Path:

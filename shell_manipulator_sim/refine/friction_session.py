@@ -38,25 +38,31 @@ from ..measure.transforms import to_measured, to_true, transforms
 from ..model import friction as fr
 from ..model.extensions import extension_parameter
 from ..rig.sensors import NEUTRAL
-from .effects import RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, extended_params, \
-    model_effects
+from .effects import CATALOGUE, RIG_TERMS, Candidate, Dimension, Effect, candidate, enabled_sensor_effects, \
+    extended_params, model_effects
 # the session's data and the sources' side live in their own modules; their names stay importable from here
 from .friction_data import (FrictionRecord, SessionSettings, conditioned, conditioning_for,  # noqa: F401
                             feasible_friction, load_record, multiplier_series, replace_params_model)
 from .friction_data import GMS_SLOTS, raw_friction
 from .friction_sources import FrictionSources, fr_unit, friction_family  # noqa: F401
 from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, source_name
+from ..model.gear_mesh import mesh_ripple
 
 SIGNAL = "cylinder_friction"         # the compared signal of a linear bench (a rotary one: actuator_friction)
 FRICTION_EXTENSIONS = ("direction_asymmetric_friction", "position_dependent_friction",
                        "pressure_dependent_friction", "friction_drift")
-SENSOR_EXTENSIONS = ("sensor_delay", "sensor_scale", "measurement_offset")
+SENSOR_EXTENSIONS = ("sensor_delay", "sensor_scale", "measurement_offset", "sensor_lag")
+DELAY_SHARE = 0.25         # a delay or lag is searched up to this share of the median time between reversals ...
+MIN_DELAY_REACH = 0.05     # ... and at least this far [s]
+PLAUSIBLE_SAMPLES = 20     # a delay or lag of up to this many sample periods (at least 30 ms) is plausible
 CACHE_SIZE = 16
+PRESSURE_SUM_SPREAD = 0.02   # pressure_dependent_friction needs p_A + p_B to vary by this share (std / mean)
 # friction-session extensions whose one value is a slot of the friction vector (or the constant force): set
 # directly, without rebuilding the rig parameters for every evaluation
 EXTENSION_SLOTS = {"direction_asymmetric_friction": fr.NEGATIVE_SCALE, "position_dependent_friction":
                    fr.POSITION_GRADIENT, "pressure_dependent_friction": fr.PRESSURE_COEFFICIENT,
                    "friction_drift": fr.DRIFT_RATE, "constant_force_offset": -1}
+PERIODIC = "position_periodic_friction"     # its sine, cosine and period slots, set directly too
 
 
 class FrictionSessionModel(FrictionSources, SessionModel):
@@ -143,6 +149,7 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         # sum when the base is calibrated to them, else the parameter file's friction.reference_pressure_sum (the
         # pressure sum it was identified at: identify-friction writes its sessions' mean)
         self.reference_pressure, reference_reason, self.pressure_range = None, "", (0.0, 0.0)
+        self.pressure_sum_varies = False
         if terms.uses_rodless_pressure or terms.uses_rod_pressure:
             if calibrate:
                 sums = np.concatenate([(r.data.p_A + r.data.p_B)[r.masks[FIT]] for r in self.records
@@ -154,6 +161,13 @@ class FrictionSessionModel(FrictionSources, SessionModel):
                 reference_reason = "the parameter file's friction.reference_pressure_sum, where its friction holds"
             pressures = np.concatenate([(r.data.p_A + r.data.p_B)[m] for r in self.records for m in r.masks.values()])
             self.pressure_range = (float(np.min(pressures)), float(np.max(pressures)))
+            spread = float(np.std(pressures) / max(abs(float(np.mean(pressures))), 1e-300))
+            # a factor on a pressure sum that hardly varies is the friction level itself: not a separate effect
+            self.pressure_sum_varies = spread >= PRESSURE_SUM_SPREAD
+            if not self.pressure_sum_varies:
+                self.notes.append(f"pressure_dependent_friction not offered: the sessions' p_A + p_B varies by "
+                                  f"{100 * spread:.2g} % only (a factor on it would be the friction level, which the "
+                                  f"friction parameters are)")
         self._cache: OrderedDict = OrderedDict()
         self.settings = SessionSettings(model, model_reason, label, rig_terms_reason or "given", bool(calibrate),
                                         calibrate_reason, self.min_speed, speed_reason, self.offsets, offsets_reason,
@@ -254,25 +268,75 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         out = []
         uses_pressure = self.terms.uses_rodless_pressure or self.terms.uses_rod_pressure
         for name in (*FRICTION_EXTENSIONS, "constant_force_offset"):
-            if name in enabled or (name == "pressure_dependent_friction" and not uses_pressure):
+            if name in enabled or (name == "pressure_dependent_friction" and not (uses_pressure and
+                                                                                  self.pressure_sum_varies)):
                 continue
             if name == "constant_force_offset" and self.offsets == "per_session":
                 continue        # every session has its own offset already
+            if name == "gear_mesh_ripple":
+                continue
             if name == "pressure_dependent_friction" and self.reference_pressure is not None:
                 out.append(candidate(name, bounds=self._pressure_bounds(),
                                      settings={"reference_pressure": self.reference_pressure}))
                 continue
             out.append(candidate(name))
+        if self.terms.mesh_period > 0.0 and "gear_mesh_ripple" not in enabled:
+            # a gear in the drive: a ripple at its mesh period; amplitudes bounded by the friction level
+            span = 2.0 * self._force_scale()
+            ripple = candidate("gear_mesh_ripple", bounds={"sine": (-span, span), "cosine": (-span, span)},
+                               settings={"period": self.terms.mesh_period})
+            unit = self.terms.units["force"]
+            out.append(dataclasses.replace(ripple, units=(("sine", unit), ("cosine", unit),
+                                                          ("period", self.terms.units["position"]))))
         for signal in required_signals(self.terms):
             for name in SENSOR_EXTENSIONS:
                 if name in enabled:
+                    continue
+                if name == "sensor_lag" and not any(g != 0.0 for g in self.terms.measured_forces.values()):
+                    # a balance of pressures alone: a lag of a pressure channel takes up the conditioning's own
+                    # phase (a 4 ms lag of p_B gains 8 % held out on a clean emulated shell-cylinder session)
                     continue
                 bounds = None
                 if name == "measurement_offset":
                     span = self._signal_span(signal)
                     bounds = {"offset": (-span, span)}
-                out.append(candidate(name, signal, bounds))
+                elif name == "sensor_delay":
+                    bounds = {"delay": (-self.delay_reach(), self.delay_reach())}
+                elif name == "sensor_lag":
+                    bounds = {"time_constant": (0.0, self.delay_reach())}
+                cand = candidate(name, signal, bounds)
+                if name in ("sensor_delay", "sensor_lag"):
+                    key = cand.dimensions[0].key
+                    p = max(0.03, PLAUSIBLE_SAMPLES * float(self.records[0].data.dt))
+                    cand = dataclasses.replace(cand, plausible=((key, -p if name == "sensor_delay" else 0.0, p),))
+                out.append(cand)
         return out
+
+    def sample_period(self) -> float:
+        """The records' grid step [s] (the time resolution of a sensor delay or lag)."""
+        return float(self.records[0].data.dt)
+
+    def delay_reach(self) -> float:
+        """How long a sensor delay or lag the sessions can show: DELAY_SHARE of the median time between
+        reversals of the motion (a longer one mixes up the strokes), within the registry's range."""
+        from ..model.extensions import EXTENSIONS
+
+        cached = self.__dict__.get("_delay_reach")
+        if cached is not None:
+            return cached
+        runs = []
+        for rec in self.records:
+            s = np.sign(rec.data.v)
+            moving = s[s != 0]
+            if moving.size < 2:
+                continue
+            changes = np.flatnonzero(np.diff(moving) != 0)
+            lengths = np.diff(np.r_[0, changes + 1, moving.size]) * float(rec.data.dt)
+            runs.extend(lengths[lengths > 10 * float(rec.data.dt)])
+        limit = EXTENSIONS["sensor_delay"].parameter("delay").upper
+        reach = DELAY_SHARE * float(np.median(runs)) if runs else MIN_DELAY_REACH
+        self._delay_reach = float(min(max(reach, MIN_DELAY_REACH), limit))
+        return self._delay_reach
 
     def _pressure_bounds(self) -> dict[str, tuple[float, float]]:
         """The coefficient's bounds from the sessions' pressure range about the reference: the factor
@@ -329,9 +393,10 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         from .effects import CATALOGUE
 
         effects = list(effects)
-        catalogue = [e for e in model_effects(effects) if e.source == CATALOGUE]
+        catalogue = [e for e in model_effects(effects) if e.source == CATALOGUE and e.name != "gear_mesh_ripple"]
         direct = [e for e in catalogue if e.name in EXTENSION_SLOTS]
-        other = tuple(e for e in catalogue if e.name not in EXTENSION_SLOTS)
+        periodic = [e for e in catalogue if e.name == PERIODIC]
+        other = tuple(e for e in catalogue if e.name not in EXTENSION_SLOTS and e.name != PERIODIC)
         cache = self.__dict__.setdefault("_vector_cache", {})
         key = tuple(e.key for e in other)
         if key not in cache:
@@ -339,6 +404,10 @@ class FrictionSessionModel(FrictionSources, SessionModel):
             cache[key] = (fr.friction_vector(params), extension_parameter(params, "constant_force_offset", "force"))
         fp, force_offset = cache[key]
         fp = fp.copy()
+        for e in periodic:
+            p = dict(e.values)
+            fp[fr.RIPPLE_SINE], fp[fr.RIPPLE_COSINE] = p.get("sine", 0.0), p.get("cosine", 0.0)
+            fp[fr.RIPPLE_PERIOD] = p.get("period", fp[fr.RIPPLE_PERIOD])
         for e in direct:
             (value,) = (v for k, v in e.values if k in e.params)      # the one fitted value (settings aside)
             if e.name == "constant_force_offset":
@@ -423,6 +492,8 @@ class FrictionSessionModel(FrictionSources, SessionModel):
         terms_changes = self._rig_terms_changes(effects)
         balance.update({k: v for k, v in terms_changes.items() if k in balance})
         residual_terms = [e for e in effects if e.kind == "residual"]
+        ripples = [e for e in effects if e.source == CATALOGUE and e.name == "gear_mesh_ripple"]
+        forward = self._forward_channels()
         out = []
         for index, rec in enumerate(self.records):
             if part is not None and part not in rec.masks:
@@ -436,12 +507,13 @@ class FrictionSessionModel(FrictionSources, SessionModel):
                 x = to_true(t, d.x, pos)
                 v = to_true(t, d.v, dataclasses.replace(pos, offset=0.0))
                 a = to_true(t, d.a, dataclasses.replace(pos, offset=0.0))
-                motion_key = (pos.delay, pos.scale)
+                motion_key = (pos.delay, pos.scale, pos.lag)
             # the recorded force components of the balance, gain -> values; a sensor-side effect is undone
             # (true = (recorded(t + delay) - offset) / scale), except on a component with a scale error: undoing
             # a scale would rescale the compared force itself, so that one is predicted forward instead
             components = self._components(rec, terms_changes)
-            scaled = [n for n in components if sensors.get(n, NEUTRAL).scale != 1.0]
+            scaled = [n for n in components if n in forward and sensors.get(n, NEUTRAL) != NEUTRAL and
+                      (sensors[n].scale != 1.0 or sensors[n].lag != 0.0)]
             corrected = {n: (g, c if n in scaled else to_true(t, c, sensors.get(n, NEUTRAL)))
                          for n, (g, c) in components.items()}
             known = sum(g * c for g, c in corrected.values())
@@ -459,6 +531,8 @@ class FrictionSessionModel(FrictionSources, SessionModel):
                                      np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(p_A),
                                      np.ascontiguousarray(p_B), fp_full)
             friction = mult * raw - force_offset
+            for e in ripples:           # model/gear_mesh.py: resisting, read in the balance like friction
+                friction = friction + mesh_ripple(x, e.value("period"), e.value("sine"), e.value("cosine"))
             for e in residual_terms:
                 columns = self._regressor_arrays(index)
                 for key, value in e.values:
@@ -484,6 +558,14 @@ class FrictionSessionModel(FrictionSources, SessionModel):
             out.append(Record(rec.name, rec.elapsed[mask], {self.signal: measured[mask]},
                               {self.signal: predicted[mask]}))
         return out
+
+    def _forward_channels(self) -> tuple[str, ...]:
+        """The recorded components whose sensor gain or lag is predicted forward (the compared force is in their
+        units, so undoing a gain would rescale the compared force itself): the measured forces when the balance
+        has one (a pressure gain there is undone: the friction is the measured force's part), else every
+        component (a balance of pressures alone carries the friction in the pressures' units)."""
+        forces = tuple(n for n, g in self.terms.measured_forces.items() if g != 0.0)
+        return forces or ("pressure_rodless", "pressure_rod")
 
     def session_offsets(self, effects: tuple[Effect, ...], calibration: Mapping[str, float]) -> dict[str, float]:
         """Per-session offsets of a state (per_session mode; empty otherwise), by session name."""

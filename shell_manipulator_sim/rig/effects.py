@@ -33,12 +33,15 @@ ACTS_IN: dict[str, tuple[str, ...]] = {
     "position_dependent_friction": ALL_SESSIONS,
     "pressure_dependent_friction": ALL_SESSIONS,
     "friction_drift": ALL_SESSIONS,
+    "position_periodic_friction": ALL_SESSIONS,
     "constant_force_offset": ALL_SESSIONS,
+    "gear_mesh_ripple": (),        # the shell rig has no gear (rig/fleet.py's rotary units have)
     "joint_viscous_damping": LUFFING,
     "clearance_change": LUFFING,
     "support_stiffness_change": LUFFING,
     "valve_dead_band": LUFFING,
     "sensor_delay": ALL_SESSIONS,
+    "sensor_lag": ALL_SESSIONS,
     "sensor_scale": ALL_SESSIONS,
     "measurement_offset": ALL_SESSIONS,
 }
