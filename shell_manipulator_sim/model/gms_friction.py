@@ -31,6 +31,7 @@ import numba
 import numpy as np
 
 from . import friction as fr
+from .kernel_cache import ensure_fresh_kernel_cache
 
 HYSTERESIS_LAWS = ("none", "gms")
 MAX_ELEMENTS = 64
@@ -91,6 +92,8 @@ def simulate(fp: np.ndarray, v: np.ndarray, dt: float, reset: np.ndarray | None 
         reset = np.zeros(v.size, dtype=np.bool_)
         if v.size:
             reset[0] = True
+    # the kernels read model/friction.py's slot numbers: a cache compiled against other ones is stale
+    ensure_fresh_kernel_cache()
     if not 1 <= int(fp[fr.GMS_ELEMENTS]) <= MAX_ELEMENTS:
         raise ValueError(f"friction.gms_elements must be within 1..{MAX_ELEMENTS}")
     return gms_force(np.ascontiguousarray(fp, dtype=float), v, float(dt), np.ascontiguousarray(reset, dtype=np.bool_))

@@ -21,7 +21,7 @@ from pathlib import Path
 LOG = logging.getLogger(__name__)
 
 # the cache files (<module>.<function>-<line>.py3xx.nbi/nbc) of modules whose kernels call into other files
-CROSS_MODULE_KERNELS = ("system.", "reference.", "problems.", "rkf45.", "flexible_frame.")
+CROSS_MODULE_KERNELS = ("system.", "reference.", "problems.", "rkf45.", "flexible_frame.", "gms_friction.")
 SOURCE_FOLDERS = ("model", "solver")
 STAMP_NAME = "kernel-sources.sha1"
 
