@@ -19,6 +19,7 @@ BENCHMARKS: dict[str, str] = {
     "simulator_node": "shell_manipulator_sim.benchmarks.simulator_node",
     "refine_open_world": "shell_manipulator_sim.benchmarks.refine_open_world",
     "diagnose_fleet": "shell_manipulator_sim.benchmarks.diagnose_fleet",
+    "seal_reference": "shell_manipulator_sim.benchmarks.seal_reference",
 }
 # run only when named (tens of minutes on two cores): `python -m shell_manipulator_sim.benchmarks refine_open_world`;
 # diagnose_fleet: about 4 min of CPU (8-14 min wall on a shared two-core machine)

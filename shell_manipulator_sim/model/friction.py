@@ -19,6 +19,9 @@ Nested models (`friction.model`): lugre_film (all of it); lugre (h = 0); stribec
 sgn(v) g(v, 0) + k2 v); coulomb_viscous (static map F_c sgn(v) + k2 v). The static maps use a smooth sign
 tanh(v / dwell_velocity) so an ODE solver sees a continuous right-hand side; their states stay constant.
 `effects.film_dynamics = false` makes the film quasi-static (h = h_ss(v), state h unused).
+`friction.hysteresis = gms` gives the static maps Generalized Maxwell-Slip presliding (model/gms_friction.py);
+it acts where the friction is simulated over a measured motion (friction sessions of refine), not in this
+module's ODE right-hand side, whose state vector holds no slip elements.
 
 The friction extensions of model/extensions.py multiply F_f: direction_asymmetric_friction (retraction
 scale, blended with the same smooth sign), position_dependent_friction (1 + gradient x_p),
@@ -64,7 +67,10 @@ PRESSURE_EFFECT_REFERENCE = 26  # extension pressure_dependent_friction: p_A + p
 RIPPLE_SINE = 27      # extension position_periodic_friction: relative amplitudes of sin and cos of 2 pi x / period
 RIPPLE_COSINE = 28
 RIPPLE_PERIOD = 29    # ... its period along the stroke [m]
-VECTOR_LENGTH = 30
+HYSTERESIS = 30       # friction.hysteresis: 0 none, 1 gms (model/gms_friction.py, static maps only)
+GMS_LENGTH = 31       # friction.gms_length
+GMS_ELEMENTS = 32     # friction.gms_elements
+VECTOR_LENGTH = 33
 
 MODEL_LUGRE_FILM, MODEL_LUGRE, MODEL_STRIBECK, MODEL_COULOMB_VISCOUS = range(4)
 
@@ -98,6 +104,9 @@ def friction_vector(params) -> np.ndarray:
     fp[RIPPLE_SINE] = extension_parameter(params, "position_periodic_friction", "sine")
     fp[RIPPLE_COSINE] = extension_parameter(params, "position_periodic_friction", "cosine")
     fp[RIPPLE_PERIOD] = extension_parameter(params, "position_periodic_friction", "period")
+    fp[HYSTERESIS] = 1.0 if f.hysteresis == "gms" else 0.0
+    fp[GMS_LENGTH] = f.gms_length
+    fp[GMS_ELEMENTS] = f.gms_elements
     return fp
 
 

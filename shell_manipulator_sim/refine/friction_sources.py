@@ -10,10 +10,9 @@ import numpy as np
 
 from ..identify.data import IdentificationData, required_signals
 from ..identify.problem import DEFAULT_BOUNDS, LINEAR_PARAMETERS, MASS, MODEL_PARAMETERS, STIFFNESS
-from ..identify.batch import prepare_inputs, simulate_force
 from ..model import friction as fr
 from .effects import RIG_TERMS, Dimension
-from .friction_data import conditioned, multiplier_series
+from .friction_data import conditioned, multiplier_series, raw_friction
 from .session import FIT, HOLDOUT
 
 
@@ -99,7 +98,7 @@ class FrictionSources:
         """The richer friction laws above the current one (their extra parameters fitted from the rig file's
         values), and for lugre_film the other film form, the other zeta reading and a quasi-static film."""
         from ..model.friction import MODELS
-        from .sources.structure import StructureOption
+        from .sources.structure import StructureOption, hysteresis_option
 
         ladder = tuple(reversed(MODELS))          # coulomb_viscous, stribeck, lugre, lugre_film
         bounds = dict(DEFAULT_BOUNDS)
@@ -119,6 +118,8 @@ class FrictionSources:
             options.append(StructureOption(f"friction.model={richer}", f"friction law {self.model} -> {richer} "
                                            f"(+ {', '.join(extra)} fitted)", (("friction.model", richer),),
                                            tuple(dims), units))
+        if self.model in ("coulomb_viscous", "stribeck") and f.hysteresis == "none":
+            options.append(hysteresis_option(self.model, f.gms_elements, self._stroke()))
         if self.model == "lugre_film":
             other = "B" if f.film_form == "A" else "A"
             options.append(StructureOption(f"friction.film_form={other}", f"film form {f.film_form} -> {other}",
@@ -209,8 +210,7 @@ class FrictionSources:
         rec = self.records[index]
         fp_full, force_offset = self._vectors((), self.calibration_start)
         fp_raw = self._raw_vector(fp_full)
-        inputs = prepare_inputs(data, fp_raw)
-        raw = simulate_force(fp_raw, inputs)
+        raw = raw_friction(fp_raw, data)
         mult = multiplier_series(np.ascontiguousarray(data.v), np.ascontiguousarray(data.x),
                                  np.ascontiguousarray(rec.elapsed), np.ascontiguousarray(data.p_A),
                                  np.ascontiguousarray(data.p_B), fp_full)
@@ -277,6 +277,7 @@ FRICTION_FAMILIES = {
     "k2": "viscous friction", "T_c": "viscous friction", "k0": "presliding (bristles)",
     "k1": "presliding (bristles)", "K_f": "lubricant film", "v_b": "lubricant film", "tau_hp": "lubricant film",
     "tau_hn": "lubricant film", "tau_h0": "lubricant film", "pressure_coefficient": "pressure factor",
+    "gms_length": "presliding (Maxwell-slip elements)",
 }
 
 
