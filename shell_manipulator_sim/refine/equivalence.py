@@ -35,6 +35,8 @@ ALIKE_GAIN = 0.2
 SECOND_LEVEL = 0.15            # sessions whose mean pressure sums differ by this share are at two levels
 
 SECOND_PRESSURE = "a session at a second pressure level"
+# friction effects that scale the friction force, which a factor on a constant pressure would scale alike
+FRICTION_FACTORS = ("direction_asymmetric_friction", "position_dependent_friction", "friction_drift")
 OTHER_SPEED = "a session at another speed (other stroke rates or reversal times)"
 OTHER_RANGE = "a session with another stroke range or another duration"
 
@@ -174,4 +176,15 @@ def same_term_pairs(fits: list[CandidateFit], model: SessionModel, chosen: Candi
                             f"collinear to {cos:.2f}, fit RMSE x{lead.relative_fit:.3g} and x{g.relative_fit:.3g}: "
                             f"{why}): {session} would tell them apart (held out: x{lead.relative_holdout:.3g} and "
                             f"x{g.relative_holdout:.3g})"})
+    if getattr(model, "pressure_sum_varies", True) is False and lead.candidate.name in FRICTION_FACTORS \
+            and "pressure_dependent_friction" not in seen:
+        # not offered at all (friction_session: p_A + p_B hardly varies): the data cannot tell a pressure factor
+        # from the friction level the lead effect scales, so the report names the pair and what would separate it
+        why = ("the sessions' p_A + p_B hardly varies, so a factor on the pressure is a factor on the friction "
+               "level (pressure_dependent_friction was not offered)")
+        out.append({"candidates": [lead.label, "pressure_dependent_friction"], "collinearity": None, "why": why,
+                    "tells_apart": SECOND_PRESSURE, "pressure_levels": levels,
+                    "relative_fit": [lead.relative_fit, None], "relative_holdout": [lead.relative_holdout, None],
+                    "text": f"{lead.label} and pressure_dependent_friction cannot be told apart on these data "
+                            f"({why}): {SECOND_PRESSURE} would tell them apart"})
     return out
