@@ -17,8 +17,8 @@ Per compared signal, on the fit and on the held-out data, against the session's 
 
 Verdict (worst signal decides):
 * explained: every signal at its floor: the excess of its mean square over the floor's within FLOOR_SIGMA
-  standard deviations of the floor's own estimate (sqrt(2 / n_eff) of the floor's noise sample; at least
-  FLOOR_TOLERANCE), or, where the floor is precise (>= PRECISE effective noise samples), an excess below
+  standard deviations of the difference of the two estimates (sqrt(2 / n_eff) of the floor's noise sample and
+  of the residual's samples, in quadrature; at least FLOOR_TOLERANCE), or, where the floor is precise (>= PRECISE effective noise samples), an excess below
   MINOR of the variance that is as white as the noise (whiteness >= WHITE);
 * partly explained: something was selected but structure is left: "N % of the residual variance is still
   structured, best correlate X";
@@ -124,9 +124,11 @@ def assess_signal(records, variables, signal: str, floor) -> dict:
     significant = 3.0 / math.sqrt(max(n_eff, 1.0))
     best = max(corr, key=lambda k: abs(corr[k]["rho"])) if corr else ""
     floor_n_eff = max(float(floor.effective_fraction) * max(int(floor.samples), 1), 1.0)
-    # the floor is itself an estimate: its variance is uncertain by sqrt(2 / n_eff) of its noise sample
+    # both mean squares are estimates: the floor's of its noise sample (sqrt(2 / n_eff) of its variance), the
+    # residual's of its own samples (a residual of pure noise scatters about the floor by sqrt(2 / n_eff) too)
     excess = ms / floor_rms ** 2 - 1.0 if floor_rms > 0 else math.inf
-    significance = excess / max(FLOOR_SIGMA * math.sqrt(2.0 / floor_n_eff), FLOOR_TOLERANCE)
+    spread = math.sqrt(2.0 / floor_n_eff + 2.0 / max(n_eff, 1.0))
+    significance = excess / max(FLOOR_SIGMA * spread, FLOOR_TOLERANCE)
     peaks = spectral_peaks(records, signal)
     speed = _median_speed(variables)
     for peak in peaks:
@@ -180,7 +182,7 @@ def structure_text(records, variables, signal: str) -> str:
 
 
 def noise_like(entry: Mapping) -> bool:
-    """At the floor: the excess of the mean square over the floor's within the floor's own uncertainty (or at
+    """At the floor: the excess of the mean square over the floor's within the two estimates' uncertainty (or at
     most FLOOR_TOLERANCE of it); or, where the floor is precise enough to judge a correlation (PRECISE effective
     noise samples), a small excess (less than MINOR of the variance) that is as white as the noise: the floor
     estimate a few per cent low, not structure."""
