@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..errors import DataError, UserError
 from .adequacy import verdict
+from .plausibility import PLAUSIBLE_SHARE
 from .search import HOLDOUT_MARGIN, BIC_MARGIN, CandidateFit, JointFit, Round, State, assess_state, run_search
 from .session import DEFAULT_SPLIT, FIT, FRICTION, HOLDOUT, LUFFING, SessionModel, SessionSignals, check_split, \
     detect_kind, source_name
@@ -274,6 +275,15 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
     before_s, after_s = per_session_errors(base.evaluation, sm.signals), per_session_errors(final.evaluation, sm.signals)
     holdout_sessions = {n: {"profile": profiles.get(n, "same"), "rmse_before": before_s.get(n, {}),
                             "rmse_after": after_s.get(n, {})} for n in before_s}
+    # held-out friction levels the fit sessions' pressures do not determine (refine/extrapolation.py)
+    from .extrapolation import held_out_levels
+
+    hold_floor = floors.get(HOLDOUT, {}).get(sm.signals[0])
+    for name, level in held_out_levels(sm, final, getattr(hold_floor, "rms", 0.0) or 0.0).items():
+        if name in holdout_sessions:
+            holdout_sessions[name]["level"] = level
+        if level["text"]:
+            notes.append(level["text"])
     if sm.holdout_source == "sessions" and profiles and "other" not in profiles.values():
         notes.append("every held-out session has the fit sessions' excitation: a stand-in tied to elapsed time or "
                      "to this one profile passes the held-out check (hold out a session of another profile, e.g. "
@@ -292,7 +302,8 @@ def refine_sessions(bags: Sequence[str | Path], holdout: Sequence[str | Path] = 
                   "holdout_margin": HOLDOUT_MARGIN,
                   "select_if": f"delta_bic <= -{BIC_MARGIN:g} and relative_holdout <= {1 - HOLDOUT_MARGIN:g}, "
                                f"a model change (not the residual model), not winning only on the fit sessions' "
-                               f"excitation; the best plausible one if it has 90 % of the winner's held-out gain"},
+                               f"excitation; the best plausible one if it has {100 * PLAUSIBLE_SHARE:.0f} % of the winner's "
+                               f"held-out gain"},
         calibration_before=dict(base.calibration), calibration_after=dict(final.calibration),
         calibration_start=dict(getattr(sm, "calibration_file_values", {})), settings=settings,
         notes=notes, evaluations=sm.evaluations, wall_time_s=time.perf_counter() - started,

@@ -18,6 +18,21 @@ from ..model import friction as fr
 from .session import read_source, source_name
 
 
+# friction.<name> of the GMS law -> its slot of the friction vector
+GMS_SLOTS = {"hysteresis": fr.HYSTERESIS, "gms_length": fr.GMS_LENGTH, "gms_elements": fr.GMS_ELEMENTS}
+
+
+def raw_friction(fp_raw: np.ndarray, data: IdentificationData) -> np.ndarray:
+    """F_raw over a conditioned motion: identify's batch simulator, or the GMS law where it is switched on
+    (model/gms_friction.py)."""
+    from ..identify.batch import prepare_inputs, simulate_force
+    from ..model import gms_friction
+
+    if gms_friction.applies(fp_raw):
+        return gms_friction.simulate(fp_raw, data.v, data.dt, data.session_starts())
+    return simulate_force(fp_raw, prepare_inputs(data, fp_raw))
+
+
 @numba.njit(cache=True)
 def multiplier_series(v, x, t, p_A, p_B, fp):
     """model/friction.py's force_multiplier at every sample."""

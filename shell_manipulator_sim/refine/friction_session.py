@@ -29,7 +29,6 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from ..errors import DataError
-from ..identify.batch import PreparedInputs, prepare_inputs, simulate_force
 from ..identify.compared import MIN_COMPARED_SHARE, compared_speed, steep_speed  # noqa: F401 (refine's names)
 from ..identify.data import required_signals
 from ..identify.problem import (AREA_ROD_ERROR, AREA_RODLESS_ERROR, BALANCE_TERMS, DEFAULT_BOUNDS, LINEAR_PARAMETERS,
@@ -44,6 +43,7 @@ from .effects import CATALOGUE, RIG_TERMS, Candidate, Dimension, Effect, candida
 # the session's data and the sources' side live in their own modules; their names stay importable from here
 from .friction_data import (FrictionRecord, SessionSettings, conditioned, conditioning_for,  # noqa: F401
                             feasible_friction, load_record, multiplier_series, replace_params_model)
+from .friction_data import GMS_SLOTS, raw_friction
 from .friction_sources import FrictionSources, fr_unit, friction_family  # noqa: F401
 from .session import FIT, FRICTION, HOLDOUT, Record, SessionModel, source_name
 from ..model.gear_mesh import mesh_ripple
@@ -431,6 +431,8 @@ class FrictionSessionModel(FrictionSources, SessionModel):
                     law[name] = str(v)
                 elif name == "pressure_coefficient":
                     fp[fr.KAPPA_P] = float(v)
+                elif name in GMS_SLOTS:         # the GMS law (model/gms_friction.py)
+                    fp[GMS_SLOTS[name]] = (1.0 if v == "gms" else 0.0) if name == "hysteresis" else float(v)
                 elif k == "effects.film_dynamics":
                     fp[fr.FILM_DYNAMICS] = 1.0 if v else 0.0
                 elif not k.startswith(RIG_TERMS):
@@ -452,8 +454,7 @@ class FrictionSessionModel(FrictionSources, SessionModel):
             return hit
         d = rec.data
         moved = dataclasses.replace(d, x=x, v=v, a=a) if motion_key else d
-        inputs: PreparedInputs = prepare_inputs(moved, fp_raw)
-        force = simulate_force(fp_raw, inputs)
+        force = raw_friction(fp_raw, moved)
         self._cache[key] = force
         if len(self._cache) > CACHE_SIZE:
             self._cache.popitem(last=False)
