@@ -440,7 +440,9 @@ def test_parameter_specs_scale_as_the_physics_does():
     e = specs["joints.restitution"]
     assert e.upper <= 1.0 and e.lower > 0.0        # the rig file's own range (0, 1]
     mass = specs["structure.ramming_mass.mass"]
-    assert mass.plausible == pytest.approx((84.0, 156.0)) and mass.family == "masses and inertias"
+    # a mass is plausible within +-30 % of the rig file's (the calibrated default ramming mass: 160 kg)
+    m = params.structure.ramming_mass.mass
+    assert mass.plausible == pytest.approx((0.7 * m, 1.3 * m)) and mass.family == "masses and inertias"
     # a zero-valued term varies only with a scale; none given: not varied
     assert spec_for("rig_terms.position_stiffness", 0.0, "N/m", "k_x", "force balance") is None
     k_x = spec_for("rig_terms.position_stiffness", 0.0, "N/m", "k_x", "force balance", scale=1000.0)
@@ -486,8 +488,9 @@ def test_structure_source_upgrades_a_too_simple_friction_law():
     assert r.holdout_error_before[SIGNAL]["rmse"] > 5.0 * floor
     assert r.holdout_error_after[SIGNAL]["rmse"] < 2.0 * floor
     structure = next(s for s in r.sources if s["source"] == "structure")
+    # the law ladder above Coulomb + viscous, and GMS hysteresis (presliding) on a law without bristles
     assert structure["report"]["options"] == ["friction.model=stribeck", "friction.model=lugre",
-                                              "friction.model=lugre_film"]
+                                              "friction.model=lugre_film", "friction.hysteresis=gms"]
 
 
 def test_quantised_readings_keep_their_rounding_error():
