@@ -51,6 +51,10 @@ COMMANDS = {
 }
 
 
+# commands whose --json output is parsed whole by another test (its inputs are built there)
+ELSEWHERE = {"diagnose": "test_diagnose.py::test_healthy_like_the_baseline_and_the_gear_tooth_named"}
+
+
 @pytest.mark.parametrize("name", sorted(COMMANDS))
 def test_json_is_the_whole_stdout(name, tmp_path, rotary_logs):
     if name == "reindex":
@@ -71,4 +75,5 @@ def test_every_json_command_is_run():
                               capture_output=True, text=True, timeout=120, cwd=ROOT).stdout
         if "--json" in text:
             with_json.add(command)
-    assert with_json and with_json <= {n.split("-friction")[0] if n == "compare-friction" else n for n in COMMANDS}
+    covered = {n.split("-friction")[0] if n == "compare-friction" else n for n in COMMANDS} | set(ELSEWHERE)
+    assert with_json and with_json <= covered, f"--json commands not run here: {sorted(with_json - covered)}"

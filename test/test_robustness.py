@@ -395,7 +395,12 @@ def test_late_failure_leaves_no_partial_output(inputs, out, capsys, monkeypatch)
 
     monkeypatch.setattr("shell_manipulator_sim.identify.plots.write_figures", failing_figures)
     before = rc.snapshot(out.parent)
-    argv = ["identify-friction", inputs["good"], *TINY_FIT, "--out", out / "p.yaml", "--plots", out / "figures"]
+    # a friction session that identifies something (the synthetic "good" bag of the other cases identifies nothing,
+    # so identify-friction now refuses it before any output)
+    from shell_manipulator_sim.resources import bags_dir
+
+    argv = ["identify-friction", bags_dir() / "friction_id_a", *TINY_FIT, "--out", out / "p.yaml",
+            "--plots", out / "figures"]
     code, _, err = run_cli(capsys, argv)
     assert_one_error_line(code, err, "figures: failed on purpose", argv)
     assert rc.snapshot(out.parent) == before
